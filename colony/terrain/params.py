@@ -1,0 +1,77 @@
+"""Parameters of the procedural terrain generator (paper, section 1: PGT)."""
+
+from __future__ import annotations
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
+
+__all__ = ["TerrainParams"]
+
+
+class TerrainParams(BaseModel):
+    """Every parameter of the paper's procedural terrain generator.
+
+    Lengths are in terrain units. The paper's abbreviations are given where it names one.
+    The defaults give a medium terrain of a few dozen obstacles on 1000 x 1000.
+
+    Attributes:
+        width: Terrain width.
+        height: Terrain height.
+        circles: Target number of circles; generation stops when it is reached.
+        min_diameter: Smallest circle diameter.
+        max_diameter: Largest circle diameter (diameters are uniform in between).
+        link_probability: Probability that a new circle attaches to the previous one, making a
+            chain (the paper's "verovatnoća povezivanja").
+        min_gap: MINR, the least gap (centre distance minus both radii) between a circle and
+            every circle outside its chain.
+        penetration: PK, how deep a chained circle enters the circle it attaches to.
+        chain_gap: MINRL, the least gap between a chained circle and the members of its own
+            chain other than the one it attaches to; small lets chains curl, large keeps them
+            straight.
+        max_chain_length: Most circles in one chain.
+        placement_tries: Positions drawn for one circle before it counts as one failure.
+        max_failures: Failures after which the terrain counts as full and generation stops.
+        points_per_diameter: OBT, random points drawn per unit of a circle's diameter.
+        min_point_distance: MRT, the least distance between two kept points of one circle (and,
+            after the cleanup, of one chain).
+        hull_k: k of the k-nearest-neighbours concave hull; larger gives simpler polygons.
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    width: float = Field(1000.0, gt=0, le=1e7)
+    height: float = Field(1000.0, gt=0, le=1e7)
+    circles: int = Field(60, ge=0, le=100_000)
+    min_diameter: float = Field(40.0, gt=0)
+    max_diameter: float = Field(120.0, gt=0)
+    link_probability: float = Field(0.5, ge=0.0, le=1.0)
+    min_gap: float = Field(20.0, ge=0.0)
+    penetration: float = Field(15.0, ge=0.0)
+    chain_gap: float = Field(5.0, ge=0.0)
+    max_chain_length: int = Field(8, ge=1)
+    placement_tries: int = Field(30, ge=1, le=100_000)
+    max_failures: int = Field(200, ge=0, le=1_000_000)
+    points_per_diameter: float = Field(0.3, gt=0, le=100.0)
+    min_point_distance: float = Field(8.0, ge=0.0)
+    hull_k: int = Field(5, ge=3, le=1000)
+
+    @field_validator("max_diameter")
+    @classmethod
+    def _max_above_min(cls, value: float, info: ValidationInfo) -> float:
+        low = info.data.get("min_diameter")
+        if low is not None and value < low:
+            raise ValueError(f"must be at least min_diameter ({low}), got {value}")
+        side = min(info.data.get("width", value), info.data.get("height", value))
+        if value > side:
+            raise ValueError(f"must fit in the terrain (at most {side}), got {value}")
+        return value
+
+    @field_validator("penetration")
+    @classmethod
+    def _penetration_below_diameter(cls, value: float, info: ValidationInfo) -> float:
+        low = info.data.get("min_diameter")
+        if low is not None and value >= low:
+            raise ValueError(
+                f"must be below min_diameter ({low}), or a chained circle could swallow the "
+                f"circle it attaches to; got {value}"
+            )
+        return value
