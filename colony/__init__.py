@@ -3,7 +3,7 @@
 The public API, curated; everything else lives in the parts (`colony.terrain`, ...).
 """
 
-from colony.terrain import Terrain, TerrainParams
+from colony.terrain import Terrain, TerrainParams, generate_terrain
 
-__all__ = ["Terrain", "TerrainParams"]
+__all__ = ["Terrain", "TerrainParams", "generate_terrain"]
 __version__ = "0.1.0"

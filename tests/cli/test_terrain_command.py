@@ -120,4 +120,6 @@ def test_usage_error_exits_2(tmp_path):
     res = run_colony("terrain", cwd=tmp_path)
     assert res.returncode == 2
     assert "Traceback" not in res.stderr
-    assert len(res.stderr.strip().splitlines()) <= 3
+    last = res.stderr.strip().splitlines()[-1]
+    assert last.startswith("colony: error:")
+    assert "scenario" in last
