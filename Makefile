@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-dev
 
-.PHONY: demo test lint format bench clean
+.PHONY: demo test lint format bench docs clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -35,6 +35,12 @@ test: lint
 
 bench: $(STAMP)
 	$(BIN)/python -m benchmarks
+
+# The pictures the README shows, regenerated from the scenarios.
+docs: $(VENV)/.installed
+	for f in figure2a figure2b figure2c; do \
+		$(BIN)/colony terrain scenarios/$$f.toml --png docs/$$f.png || exit 1; done
+	$(BIN)/colony terrain scenarios/figure2b.toml --construction --png docs/construction.png
 
 clean:
 	rm -rf $(VENV) results .pytest_cache .hypothesis
