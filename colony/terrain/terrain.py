@@ -22,6 +22,8 @@ import shapely
 from shapely.geometry import Polygon
 from shapely.geometry.polygon import orient
 
+from colony.terrain import collision as _collision
+
 if TYPE_CHECKING:
     from colony.terrain.construction import Construction
 
@@ -264,6 +266,62 @@ class Terrain:
         from colony.terrain.grid import GridIndex
 
         return GridIndex.build(self)
+
+    # ------------------------------------------------------------------ collision queries
+    # Thin wrappers over colony.terrain.collision, which holds the algorithms.
+
+    def is_free(self, a: Any, b: Any) -> bool:
+        """Whether the segment a-b is free: no point of it in an obstacle's interior."""
+        return _collision.is_free(self, a, b)
+
+    def segments_free(self, a: Any, b: Any) -> np.ndarray:
+        """`is_free` for many segments: ``(k, 2)`` starts and ends -> ``(k,)`` bool."""
+        return _collision.segments_free(self, a, b)
+
+    def contains(self, point: Any) -> bool:
+        """Whether a point lies strictly inside an obstacle (the boundary is outside)."""
+        return _collision.contains(self, point)
+
+    def contains_points(self, points: Any) -> np.ndarray:
+        """`contains` for many points: ``(k, 2)`` -> ``(k,)`` bool."""
+        return _collision.contains_points(self, points)
+
+    def edges_in_circle(self, center: Any, radius: float) -> np.ndarray:
+        """Indices of the edges meeting the closed disc, ascending."""
+        return _collision.edges_in_circle(self, center, radius)
+
+    def edges_in_circles(self, centers: Any, radius: Any) -> tuple[np.ndarray, np.ndarray]:
+        """`edges_in_circle` for many discs, as CSR ``(offsets (k + 1,), edges)``."""
+        return _collision.edges_in_circles(self, centers, radius)
+
+    def vertices_in_circle(self, center: Any, radius: float) -> np.ndarray:
+        """Indices of the vertices in the closed disc, ascending."""
+        return _collision.vertices_in_circle(self, center, radius)
+
+    def vertices_in_circles(self, centers: Any, radius: Any) -> tuple[np.ndarray, np.ndarray]:
+        """`vertices_in_circle` for many discs, as CSR ``(offsets (k + 1,), vertices)``."""
+        return _collision.vertices_in_circles(self, centers, radius)
+
+    @cached_property
+    def visibility(self):  # -> Visibility
+        """The vertex visibility graph (TPN) and vertex-edge table (TPI), built once and shared.
+
+        See `colony.terrain.visibility`.
+        """
+        from colony.terrain.visibility import build_visibility
+
+        return build_visibility(self)
+
+    def shortest_path(self, a: Any, b: Any) -> tuple[float, list[tuple[float, float]]]:
+        """The exact Euclidean shortest path between two points among the obstacles.
+
+        Returns ``(length, points)`` from ``a`` to ``b``, or ``(math.inf, [])`` when there is no
+        path (an end point outside the bounds or strictly inside an obstacle). See
+        `colony.terrain.shortest`.
+        """
+        from colony.terrain.shortest import shortest_path
+
+        return shortest_path(self, a, b)
 
 
 def _enclosing_circle(ring: np.ndarray) -> tuple[float, float, float]:
