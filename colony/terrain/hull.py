@@ -317,7 +317,8 @@ def _clear_of_hull(
     )
     ok &= ~back
     # (The closing edge shares the start with edge 0 too, but it can only run along edge 0 by
-    # passing through hull[1], which the tests here catch on edge 1.)
+    # passing through hull[1], which is caught on edge 1: below, or just above if edge 1 is
+    # the previous edge.)
 
     # Every other edge must not be met at all, touching included. Bounding boxes first: the
     # candidates are near p, so few of the hull's edges are anywhere close.

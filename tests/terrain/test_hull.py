@@ -236,6 +236,45 @@ def grid_points(draw) -> list[tuple[float, float]]:
     return [(i * scale, j * scale) for i, j in chosen]
 
 
+lattice = st.builds(lambda i, e: i * 2.0**e, st.integers(-(2**30), 2**30), st.integers(-40, 40))
+
+
+@st.composite
+def hard_triples(draw) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Triples near or on a line: random floats, a dyadic lattice, or wide-magnitude mixes.
+
+    The "unimodular" case has exact differences but products past 53 bits: integer vectors
+    u, v with cross(u, v) = +-1 and entries near 2**40, where a float determinant is 0 or of
+    the wrong sign.
+    """
+    if draw(st.booleans()):
+        p, q = draw(st.integers(2**20, 2**40)), draw(st.integers(2**20, 2**40))
+        g = math.gcd(p, q)
+        p, q = p // g, q // g
+        # r, s with p * s - q * r = 1, from the inverse of p modulo q
+        s = pow(p, -1, q) if q > 1 else 0
+        r = (p * s - 1) // q
+        if draw(st.booleans()):
+            r, s = -r, -s
+        r, s = r + 2 * p, s + 2 * q  # farther along, still unimodular
+        a = np.array([draw(st.integers(-(2**40), 2**40)) for _ in range(2)], dtype=float)
+        return a, a + np.array([p, q], dtype=float), a + np.array([r, s], dtype=float)
+    # "wide": huge and tiny integers together, so differences round (to short mantissas)
+    wide = st.one_of(
+        st.integers(-3, 3).map(float),
+        st.builds(lambda e, i: 2.0**e + i, st.integers(50, 62), st.integers(-3, 3)),
+    )
+    value = draw(st.sampled_from([coord, lattice, wide, magnitudes(1e-140, 1e140)]))
+    a, b, c = (np.array(draw(st.tuples(value, value))) for _ in range(3))
+    how = draw(st.sampled_from(["as drawn", "on ab", "beside ab"]))
+    if how != "as drawn":
+        # Put c on (or a hair off) the line ab, where floating point alone gets the sign wrong.
+        c = a + draw(st.sampled_from([0.37, 2.0, -0.5])) * (b - a)
+        if how == "beside ab":
+            c = c + (c - a)[::-1] * 1e-17
+    return a, b, c
+
+
 k_values = st.integers(-2, 12)
 
 
@@ -376,45 +415,6 @@ def test_property_power_of_two_scaling_changes_nothing(points, k, e):
     assert scaled_k == k_used
 
 
-lattice = st.builds(lambda i, e: i * 2.0**e, st.integers(-(2**30), 2**30), st.integers(-40, 40))
-
-
-@st.composite
-def hard_triples(draw) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Triples near or on a line: random floats, a dyadic lattice, or wide-magnitude mixes.
-
-    The "unimodular" case has exact differences but products past 53 bits: integer vectors
-    u, v with cross(u, v) = +-1 and entries near 2**40, where a float determinant is 0 or of
-    the wrong sign.
-    """
-    if draw(st.booleans()):
-        p, q = draw(st.integers(2**20, 2**40)), draw(st.integers(2**20, 2**40))
-        g = math.gcd(p, q)
-        p, q = p // g, q // g
-        # r, s with p * s - q * r = 1, from the inverse of p modulo q
-        s = pow(p, -1, q) if q > 1 else 0
-        r = (p * s - 1) // q
-        if draw(st.booleans()):
-            r, s = -r, -s
-        r, s = r + 2 * p, s + 2 * q  # farther along, still unimodular
-        a = np.array([draw(st.integers(-(2**40), 2**40)) for _ in range(2)], dtype=float)
-        return a, a + np.array([p, q], dtype=float), a + np.array([r, s], dtype=float)
-    # "wide": huge and tiny integers together, so differences round (to short mantissas)
-    wide = st.one_of(
-        st.integers(-3, 3).map(float),
-        st.builds(lambda e, i: 2.0**e + i, st.integers(50, 62), st.integers(-3, 3)),
-    )
-    value = draw(st.sampled_from([coord, lattice, wide, magnitudes(1e-140, 1e140)]))
-    a, b, c = (np.array(draw(st.tuples(value, value))) for _ in range(3))
-    how = draw(st.sampled_from(["as drawn", "on ab", "beside ab"]))
-    if how != "as drawn":
-        # Put c on (or a hair off) the line ab, where floating point alone gets the sign wrong.
-        c = a + draw(st.sampled_from([0.37, 2.0, -0.5])) * (b - a)
-        if how == "beside ab":
-            c = c + (c - a)[::-1] * 1e-17
-    return a, b, c
-
-
 @settings(max_examples=250, deadline=None)
 @given(st.lists(hard_triples(), min_size=1, max_size=40))
 def test_orientation_predicate_is_exact(triples):
@@ -425,11 +425,6 @@ def test_orientation_predicate_is_exact(triples):
     got = hull_module._orient(a[:, 0], a[:, 1], b[:, 0], b[:, 1], c[:, 0], c[:, 1])
     assert got.tolist() == exact
     assert [hull_module._orient_scalar(*p, *q, *r) for p, q, r in triples] == exact
-
-
-def test_k_three_is_used_when_it_works():
-    used = [concave_hull(three_discs(seed, 80), k)[1] for seed in range(10) for k in (-1, 2, 3)]
-    assert 3 in used  # not silently raised above the clamp
 
 
 # --- the walk's rules (private helpers) --------------------------------------------------------
@@ -455,6 +450,8 @@ def clear(points, hull, cand) -> list[bool]:
 SQUARE_PATH = [(0, 0), (4, 0), (4, 4), (0, 4)]  # walked 0 -> 1 -> 2 -> 3, now at (0, 4)
 LEFT_PATH = [(0, 0), (4, 0), (4, 4), (-3, 4), (-2, 0)]  # now at (-2, 0), on the line of edge 0
 POCKET_PATH = [(0, 0), (4, 0), (4, 4), (-1, 1), (1, 3)]  # edge (4,4)-(-1,1) hides the start
+RIGHT_PATH = [(0, 0), (4, 0), (4, 4), (6, 5), (7, 1)]  # now at (7, 1), right of edge x = 4
+BELOW_PATH = [(0, 0), (4, 0), (5, -3), (2, -3)]  # now at (2, -3), below edge y = 0
 
 
 @pytest.mark.parametrize(
@@ -473,6 +470,10 @@ POCKET_PATH = [(0, 0), (4, 0), (4, 4), (-1, 1), (1, 3)]  # edge (4,4)-(-1,1) hid
         (LEFT_PATH, (-1, 0), True, "collinear with the first edge but short of it"),
         (POCKET_PATH, None, False, "the closing edge crosses edge (4,4)-(-1,1)"),
         (POCKET_PATH, (0, 4), True, "clear, leaving the pocket"),
+        # touching exactly where the bounding boxes only just meet
+        (RIGHT_PATH, (4, 2), False, "ends on edge (4,0)-(4,4) from its right"),
+        (RIGHT_PATH, (4.5, 2), True, "stops just short of edge (4,0)-(4,4)"),
+        (BELOW_PATH, (1, 0), False, "ends on the first edge from below"),
     ],
 )
 def test_clear_of_hull(path, candidate, expected, why):
@@ -600,6 +601,23 @@ def test_k_below_three_is_clamped_to_three(seed):
         idx, k_used = concave_hull(pts, k)
         np.testing.assert_array_equal(idx, idx3)
         assert k_used == k3
+
+
+def test_k_three_is_used_when_it_works():
+    used = [concave_hull(three_discs(seed, 80), k)[1] for seed in range(10) for k in (-1, 2, 3)]
+    assert 3 in used  # not silently raised above the clamp
+
+
+@pytest.mark.parametrize("exponent", [-1000, -500, 500])
+def test_tiny_and_huge_coordinates_give_the_same_ring(exponent):
+    # scaling by a power of two is exact, so the hull must not change (tiny coordinates would
+    # underflow squared distances without the internal rescaling)
+    pts = three_discs(3, 120) - 500.0
+    idx, k_used = concave_hull(pts, 4)
+    scaled_idx, scaled_k = concave_hull(pts * 2.0**exponent, 4)
+    np.testing.assert_array_equal(scaled_idx, idx)
+    assert scaled_k == k_used
+    np.testing.assert_array_equal(convex_hull(pts * 2.0**exponent), convex_hull(pts))
 
 
 def test_duplicates_map_to_first_occurrences():
