@@ -160,17 +160,33 @@ def collision_section(quick: bool = False) -> list[Table]:
             "mismatches",
         ],
     )
-    per_query: dict[int, tuple[float, float]] = {}
-    for scale in (1, 2, 4):
+    scales = (1, 2, 4)
+    worlds = {}
+    for scale in scales:
         t = scaled_terrain(scale)
-        grid = t.grid
         a, b = random_segments(t, k, seed=scale)
-        t.segments_free(a[:10], b[:10])  # warm up
-        grid_vec = best_of(lambda t=t, a=a, b=b: t.segments_free(a, b)) / k
+        t.segments_free(a[:10], b[:10])  # warm up: builds the grid and its caches
+        worlds[scale] = (t, a, b, a[:k_loop].tolist(), b[:k_loop].tolist())
+    # Timings interleave the three terrains over several rounds and keep each one's best, so
+    # that a burst of load on this shared machine cannot pass for growth with the terrain.
+    best = {scale: [math.inf, math.inf] for scale in scales}
+    for _ in range(2 if quick else 5):
+        for scale in scales:
+            t, a, b, al, bl = worlds[scale]
+            start = time.perf_counter()
+            t.segments_free(a, b)
+            best[scale][0] = min(best[scale][0], (time.perf_counter() - start) / k)
+            start = time.perf_counter()
+            for i in range(k_loop):
+                t.is_free(al[i], bl[i])
+            best[scale][1] = min(best[scale][1], (time.perf_counter() - start) / k_loop)
+    per_query: dict[int, tuple[float, float]] = {}
+    for scale in scales:
+        t, a, b, al, bl = worlds[scale]
+        grid = t.grid
+        grid_vec, grid_one = best[scale]
         got = t.segments_free(a, b)
-        start = time.perf_counter()
-        loop = [t.is_free(a[i], b[i]) for i in range(k_loop)]
-        grid_one = (time.perf_counter() - start) / k_loop
+        loop = [t.is_free(al[i], bl[i]) for i in range(k_loop)]
         polys = np.array(t.obstacles, dtype=object)
         tree = shapely.STRtree(polys)
         strtree = best_of(lambda a=a, b=b, tree=tree, polys=polys: free_strtree(tree, polys, a, b))
