@@ -26,9 +26,11 @@ def expand_ranges(starts: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, n
     """
     starts = np.asarray(starts, dtype=np.int64)
     counts = np.asarray(counts, dtype=np.int64)
-    owner = np.repeat(np.arange(counts.shape[0], dtype=np.int64), counts)
-    first = np.cumsum(counts) - counts
-    values = np.arange(owner.shape[0], dtype=np.int64) + np.repeat(starts - first, counts)
+    # Array methods rather than the np.* wrappers: the same operations, without a microsecond
+    # of Python dispatch each (this runs several times in every vectorised query).
+    owner = np.arange(counts.shape[0], dtype=np.int64).repeat(counts)
+    first = counts.cumsum() - counts
+    values = np.arange(owner.shape[0], dtype=np.int64) + (starts - first).repeat(counts)
     return owner, values
 
 

@@ -33,14 +33,17 @@ from colony.geometry.primitives import orient2d, orient2d_scalar
 
 __all__ = [
     "Lattice",
+    "box_cells_scalar",
     "cell_index",
     "cell_index_low",
     "cell_index_low_scalar",
     "cell_index_scalar",
+    "point_cell_scalar",
     "segment_touches_box",
     "supercover",
     "supercover_cells",
     "supercover_many",
+    "supercover_tiles",
 ]
 
 # Relative size of the rounding error of y = ay + ((x - ax) / dx) * dy, with a wide margin: the
@@ -94,6 +97,14 @@ class Lattice:
         """``(xs, ys, xs_pad, ys_pad)`` as Python lists, for the scalar walk (no numpy scalars)."""
         return self.xs.tolist(), self.ys.tolist(), self.xs_pad.tolist(), self.ys_pad.tolist()
 
+    @cached_property
+    def steps(self) -> tuple[float, float, int, float, float, int]:
+        """``(x0, x_step, ncols, y0, y_step, nrows)``: what `cell_index_scalar` derives from the
+        borders on every call, computed once (the same arithmetic, so the same values)."""
+        xs, ys = self.lists[0], self.lists[1]
+        nc, nr = len(xs) - 1, len(ys) - 1
+        return xs[0], (xs[-1] - xs[0]) / nc, nc, ys[0], (ys[-1] - ys[0]) / nr, nr
+
     @property
     def ncols(self) -> int:
         """Number of columns."""
@@ -120,7 +131,7 @@ def cell_index(values: np.ndarray, borders: np.ndarray, padded: np.ndarray) -> n
     n = len(borders) - 1
     step = (borders[-1] - borders[0]) / n
     guess = np.floor((values - borders[0]) / step)
-    idx = np.clip(guess, -1, n).astype(np.int64)
+    idx = np.minimum(np.maximum(guess, -1), n).astype(np.int64)  # np.clip, without its overhead
     # floor(x / tile_w) can be off by one next to a border; one comparison each way fixes it.
     idx -= values < padded[idx + 1]
     idx += values >= padded[idx + 2]
@@ -222,15 +233,100 @@ def supercover_cells(
     ax: float, ay: float, bx: float, by: float, lattice: Lattice
 ) -> list[tuple[int, int]]:
     """`supercover` on Python floats, returning a list of ``(col, row)`` (no numpy overhead)."""
+    return _walk(ax, ay, bx, by, lattice, True)
+
+
+def supercover_tiles(ax: float, ay: float, bx: float, by: float, lattice: Lattice) -> list[int]:
+    """`supercover_cells` as flat tile indices ``row * ncols + col``, in the same order."""
+    return _walk(ax, ay, bx, by, lattice, False)
+
+
+def point_cell_scalar(x: float, y: float, lattice: Lattice) -> tuple[int, int]:
+    """Column and row of the half-open tile of one point, clamped into the lattice.
+
+    The scalar form of ``clip(cell_index(...), 0, n - 1)`` on both axes (same arithmetic).
+    """
+    _, _, xp, yp = lattice.lists
+    x0, xstep, ncols, y0, ystep, nrows = lattice.steps
+    col = _index(x, x0, xstep, ncols, xp)
+    row = _index(y, y0, ystep, nrows, yp)
+    col = 0 if col < 0 else (ncols - 1 if col >= ncols else col)
+    row = 0 if row < 0 else (nrows - 1 if row >= nrows else row)
+    return col, row
+
+
+def box_cells_scalar(
+    x0: float, y0: float, x1: float, y1: float, lattice: Lattice
+) -> tuple[int, int, int, int]:
+    """Columns ``c0..c1`` and rows ``r0..r1`` of the closed tiles meeting a closed box.
+
+    ``c0 = max(cell_index_low(x0), 0)``, ``c1 = min(cell_index(x1), ncols - 1)`` and the same for
+    rows (`GridIndex.tiles_of_boxes` for one box); ``c0 > c1`` or ``r0 > r1`` when it misses.
+    """
+    _, _, xp, yp = lattice.lists
+    bx, xstep, ncols, by, ystep, nrows = lattice.steps
+    c0 = _index(x0, bx, xstep, ncols, xp)
+    if x0 == xp[c0 + 1]:
+        c0 -= 1
+    c1 = _index(x1, bx, xstep, ncols, xp)
+    r0 = _index(y0, by, ystep, nrows, yp)
+    if y0 == yp[r0 + 1]:
+        r0 -= 1
+    r1 = _index(y1, by, ystep, nrows, yp)
+    return (
+        c0 if c0 > 0 else 0,
+        c1 if c1 < ncols else ncols - 1,
+        r0 if r0 > 0 else 0,
+        r1 if r1 < nrows else nrows - 1,
+    )
+
+
+def _index(v: float, b0: float, step: float, n: int, padded: list[float]) -> int:
+    """`cell_index_scalar` with the lattice's constants passed in (`Lattice.steps`)."""
+    q = (v - b0) / step
+    i = -1 if q < -1 else (n if q > n else math.floor(q))  # clamped first: floor(inf) raises
+    if v < padded[i + 1]:
+        i -= 1
+    if v >= padded[i + 2]:
+        i += 1
+    return i
+
+
+def _walk(
+    ax: float, ay: float, bx: float, by: float, lattice: Lattice, cells: bool
+) -> list[tuple[int, int]] | list[int]:
+    """The column-by-column walk of `supercover` in Python floats.
+
+    `cell_index_scalar` and `cell_index_low_scalar` are inlined (this runs once per column of
+    every scalar segment query); the arithmetic is theirs, so the tiles are the same.
+    """
     if ax > bx:  # walk from the left end
         ax, ay, bx, by = bx, by, ax, ay
     xs, ys, xp, yp = lattice.lists
-    ncols, nrows = len(xs) - 1, len(ys) - 1
-    first = max(cell_index_low_scalar(ax, xs, xp), 0)
-    last = min(cell_index_scalar(bx, xs, xp), ncols - 1)
+    gx, xstep, ncols, gy, ystep, nrows = lattice.steps
+    floor = math.floor
+    first = _index(ax, gx, xstep, ncols, xp)
+    if ax == xp[first + 1]:
+        first -= 1
+    first = first if first > 0 else 0
+    last = _index(bx, gx, xstep, ncols, xp)
+    last = last if last < ncols else ncols - 1
+    if last > first and xs[0] <= ax and bx <= xs[-1]:
+        # Several columns, the segment inside the lattice: if its bounding box spans one row,
+        # it touches every tile of that row between its end columns (it runs continuously
+        # through each closed column band, within the closed row band), which is all the walk
+        # would find, for two index computations instead of two per column.
+        ylo, yhi = (ay, by) if ay <= by else (by, ay)
+        if ys[0] <= ylo and yhi <= ys[-1]:
+            row = _index(yhi, gy, ystep, nrows, yp)
+            row = row if row < nrows else nrows - 1
+            if ylo > yp[row + 1] or (ylo == yp[row + 1] and row == 0):
+                if cells:
+                    return [(col, row) for col in range(first, last + 1)]
+                return list(range(row * ncols + first, row * ncols + last + 1))
     dx, dy = bx - ax, by - ay
     tol_seg = _REL_TOL * (abs(ay) + abs(by))
-    out: list[tuple[int, int]] = []
+    out: list = []
     for col in range(first, last + 1):
         x0, x1 = xs[col], xs[col + 1]
         xl = x0 if x0 > ax else ax
@@ -244,17 +340,38 @@ def supercover_cells(
             yr = (by if xr == bx else ay) if exact_r else ay + ((xr - ax) / dx) * dy
             tol = 0.0 if (exact_l and exact_r) else tol_seg
         ylo, yhi = (yl, yr) if yl <= yr else (yr, yl)
-        low = max(cell_index_low_scalar(ylo - tol, ys, yp), 0)
-        high = min(cell_index_scalar(yhi + tol, ys, yp), nrows - 1)
+        # low = max(cell_index_low(ylo - tol), 0)
+        v = ylo - tol
+        q = (v - gy) / ystep
+        low = -1 if q < -1 else (nrows if q > nrows else floor(q))
+        if v < yp[low + 1]:
+            low -= 1
+        if v >= yp[low + 2]:
+            low += 1
+        if v == yp[low + 1]:
+            low -= 1
+        low = low if low > 0 else 0
+        # high = min(cell_index(yhi + tol), nrows - 1)
+        v = yhi + tol
+        q = (v - gy) / ystep
+        high = -1 if q < -1 else (nrows if q > nrows else floor(q))
+        if v < yp[high + 1]:
+            high -= 1
+        if v >= yp[high + 2]:
+            high += 1
+        high = high if high < nrows else nrows - 1
         if tol == 0.0:
-            out.extend((col, row) for row in range(low, high + 1))
+            if cells:
+                out.extend([(col, row) for row in range(low, high + 1)])
+            else:
+                out.extend(range(low * ncols + col, high * ncols + col + 1, ncols))
             continue
         for row in range(low, high + 1):
             # Certain when the row meets [ylo + tol, yhi - tol], else decided exactly.
             if (ys[row] <= yhi - tol and ys[row + 1] >= ylo + tol) or _touches_box_scalar(
                 ax, ay, bx, by, x0, ys[row], x1, ys[row + 1]
             ):
-                out.append((col, row))
+                out.append((col, row) if cells else row * ncols + col)
     return out
 
 
@@ -310,7 +427,7 @@ def supercover_many(
     # with tol == 0 the test repeats what low and high say.
     tp = tol[pair]
     keep = (ys[row] <= yhi[pair] - tp) & (ys[row + 1] >= ylo[pair] + tp)
-    unsure = np.nonzero(~keep)[0]
+    unsure = (~keep).nonzero()[0]
     if unsure.size:
         p = pair[unsure]
         s = seg[p]

@@ -7,9 +7,21 @@
 - **Circles** (`edges_in_circles`, `vertices_in_circles` and their one-circle forms): the edges
   and vertices meeting a closed disc: the explorer's view.
 
-Everything is vectorised over the queries: the grid's CSR lists are gathered for all queries at
-once, and the tests run as numpy passes over all (query, candidate edge) pairs. Segment and point
-decisions are exact (`colony.geometry.primitives.orient2d`); circle decisions are floating point.
+Each query has two implementations of one set of rules, with identical answers:
+
+- *vectorised* (``_segments_free_vec``, ``_contains_points_vec``, ``_edges_in_circles_vec``,
+  ``_vertices_in_circles_vec``): the grid's CSR lists are gathered for all queries at once, and
+  the tests run as numpy passes over all (query, candidate edge) pairs;
+- *scalar*: the same tests in plain Python over Python-list copies of the grid's arrays
+  (``_Tables``, built once per grid and kept in `GridIndex.memo`), one query at a time.
+
+A numpy pass costs a microsecond or so per numpy call whatever the size, and the vectorised forms
+make a hundred or more of them, so small queries (few segments, points or discs, short segments,
+small discs) take the scalar path and large ones the vectorised path; the SCALAR_* constants
+below hold the measured crossovers. The one-query forms (`is_free`, `contains`,
+`edges_in_circle`, `vertices_in_circle`) are scalar unless one query is large. Segment and point
+decisions are exact (`colony.geometry.primitives.orient2d`); circle decisions are floating point,
+the same floating-point operations in the same order on both paths.
 
 How a segment is decided, exactly:
 
@@ -32,7 +44,7 @@ the segment is at a vertex.
 from __future__ import annotations
 
 import itertools
-import weakref
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -42,10 +54,11 @@ from colony.geometry.circle import segments_meet_disc
 from colony.geometry.csr import expand_ranges, gather_rows, offsets_from_owners
 from colony.geometry.primitives import orient2d_scalar, orient2d_xy
 from colony.geometry.raster import (
-    cell_index_low_scalar,
-    cell_index_scalar,
-    supercover_cells,
+    Lattice,
+    box_cells_scalar,
+    point_cell_scalar,
     supercover_many,
+    supercover_tiles,
 )
 from colony.terrain.grid import TileType
 
@@ -72,57 +85,149 @@ _CROSSED = np.int8(TileType.CROSSED)
 _FREE = np.int8(TileType.FREE)
 
 
-# A single query through numpy pays a microsecond per numpy call, some two hundred of them. The
-# one-query forms therefore run the same rules in plain Python over Python lists of the grid's
-# arrays, built once per grid, and fall back to the vectorised code when a query gathers more
-# candidate edges than Python handles faster (long segments).
-SCALAR_MAX_EDGES = 96
+# Tile kinds as plain ints, for the scalar paths (comparing with numpy scalars is slow).
+_FILLED_INT = int(TileType.FILLED)
+_CROSSED_INT = int(TileType.CROSSED)
+_FREE_INT = int(TileType.FREE)
+
+# A query through numpy pays about a microsecond per numpy call, and the vectorised forms make
+# a hundred or more of them whatever the number of queries (~130 us for points, ~150 us for a
+# disc, ~250 us for segments). Small queries therefore run the same rules in plain Python over
+# Python-list copies of the grid's arrays (`_Tables`, built once per grid and kept on it), and
+# the vectorised code takes over where it is faster. The crossovers below were measured on
+# generated terrains of 500 to 8000 vertices (tiles of ~28 units, ~2 edges per crossed tile);
+# both sides give identical answers, so the constants only move the cost.
+#
+# `is_free`: a segment gathering more candidate edges than this goes to the vectorised code (a
+# segment across the whole 4000-unit terrain gathers ~130 and still runs faster in Python).
+SCALAR_MAX_EDGES = 256
+# `segments_free`: up to SCALAR_ALWAYS_SEGMENTS segments are decided one by one in Python; up to
+# SCALAR_MAX_SEGMENTS if their estimated cost, in tiles walked (columns plus rows crossed) plus
+# SCALAR_SEGMENT_TILES each, stays within SCALAR_SEGMENTS_BUDGET. A segment costs ~2.5 us plus
+# ~0.45 us per tile in Python, against ~250 us for the vectorised pass: about 45 segments of
+# 10-150 units, 28 of 100-300, 20 of 300-600.
+SCALAR_ALWAYS_SEGMENTS = 8
+SCALAR_MAX_SEGMENTS = 64
+SCALAR_SEGMENT_TILES = 6.0
+SCALAR_SEGMENTS_BUDGET = 530.0
+# `contains_points`: up to this many points are decided one by one (~1.7 us each, ~130 us for
+# the vectorised pass).
+SCALAR_MAX_POINTS = 64
+# `edges_in_circle`, `vertices_in_circle`: a disc gathering more candidates (the distinct edges of
+# the crossed tiles of its bounding square) than this goes to the vectorised code. In Python an
+# edge candidate costs ~0.5 us and a vertex candidate ~0.3 us; the vectorised form costs
+# ~150 us plus ~0.6 us per candidate (it enumerates every tile of the square).
+SCALAR_MAX_CIRCLE_EDGES = 768
+SCALAR_MAX_CIRCLE_VERTICES = 1536
+# `edges_in_circles`, `vertices_in_circles`: up to SCALAR_MAX_CIRCLES discs run one by one when
+# their bounding squares hold at most SCALAR_CIRCLES_TILES tiles in all (~0.2 us per tile and
+# ~3 us per disc in Python): about 32 discs of radius 30, 10 of radius 100, 3 of radius 200.
+SCALAR_MAX_CIRCLES = 32
+SCALAR_CIRCLES_TILES = 800.0
 
 
-@dataclass(frozen=True)
-class _Lists:
+@dataclass(frozen=True, eq=False)
+class _Tables:
+    """The grid and terrain arrays the scalar queries read, as Python lists and tuples.
+
+    Attributes:
+        lattice: The grid's lattice.
+        ncols: Grid columns.
+        width: Terrain width.
+        height: Terrain height.
+        inv_tile_w: ``1 / tile_w`` (cost estimates only).
+        inv_tile_h: ``1 / tile_h``.
+        tile_type: Per tile, its `TileType` as an int.
+        tile_edges: Per tile, its edges (``()`` unless crossed).
+        ray_edges: Per tile, its edges that are not listed in the tile to its left as well
+            (`GridIndex.entry_left_dup`).
+        ray_stop: `GridIndex.ray_stop`.
+        ray_stop_inside: `GridIndex.ray_stop_inside`.
+        seg: Per edge ``(ux, uy, wx, wy, xmin, xmax, ymin, ymax)``: end points and bounding box.
+        disc: Per edge ``(mid_x, mid_y, half, ux, uy, dx, dy, dd)``: bounding circle, start,
+            direction ``w - u`` and its squared length, as `point_segment_distance_sq`
+            computes them (the same operations, so the same floats).
+        vx: Vertex x.
+        vy: Vertex y.
+        prv: Previous vertex of each vertex on its ring.
+        convex: `GridIndex.vertex_convex`.
+    """
+
+    lattice: Lattice
     ncols: int
+    width: float
+    height: float
+    inv_tile_w: float
+    inv_tile_h: float
     tile_type: list[int]
-    offsets: list[int]
-    edges: list[int]
-    left_dup: list[bool]
+    tile_edges: list[tuple[int, ...]]
+    ray_edges: list[tuple[int, ...]]
     ray_stop: list[int]
     ray_stop_inside: list[bool]
-    convex: list[bool]
+    seg: list[tuple[float, float, float, float, float, float, float, float]]
+    disc: list[tuple[float, float, float, float, float, float, float, float]]
     vx: list[float]
     vy: list[float]
-    nxt: list[int]
     prv: list[int]
-    mid_x: list[float]
-    mid_y: list[float]
-    half: list[float]
+    convex: list[bool]
 
 
-_LISTS: weakref.WeakKeyDictionary[GridIndex, _Lists] = weakref.WeakKeyDictionary()
-
-
-def _lists(terrain: Terrain, grid: GridIndex) -> _Lists:
-    tables = _LISTS.get(grid)
+def _tables(terrain: Terrain) -> _Tables:
+    """The terrain's `_Tables`, kept in its grid's `GridIndex.memo`."""
+    grid = terrain.grid
+    tables = grid.memo.get("collision")
     if tables is None:
-        tables = _Lists(
-            ncols=grid.ncols,
-            tile_type=grid.tile_type.tolist(),
-            offsets=grid.tile_offsets.tolist(),
-            edges=grid.tile_edges.tolist(),
-            left_dup=grid.entry_left_dup.tolist(),
-            ray_stop=grid.ray_stop.tolist(),
-            ray_stop_inside=grid.ray_stop_inside.tolist(),
-            convex=grid.vertex_convex.tolist(),
-            vx=terrain.vertices[:, 0].tolist(),
-            vy=terrain.vertices[:, 1].tolist(),
-            nxt=terrain.vertex_next.tolist(),
-            prv=terrain.vertex_prev.tolist(),
-            mid_x=grid.edge_mid[:, 0].tolist(),
-            mid_y=grid.edge_mid[:, 1].tolist(),
-            half=grid.edge_half.tolist(),
-        )
-        _LISTS[grid] = tables
+        tables = _build_tables(terrain, grid)
+        grid.memo["collision"] = tables
     return tables
+
+
+def _build_tables(terrain: Terrain, grid: GridIndex) -> _Tables:
+    offsets = grid.tile_offsets.tolist()
+    edges = grid.tile_edges.tolist()
+    left_dup = grid.entry_left_dup.tolist()
+    tile_edges = [tuple(edges[s:e]) for s, e in itertools.pairwise(offsets)]
+    ray_edges = [
+        tuple(edges[k] for k in range(s, e) if not left_dup[k]) if e - s else ()
+        for s, e in itertools.pairwise(offsets)
+    ]
+    ux, uy, wx, wy = (row.tolist() for row in grid.edge_coords)
+    seg = [
+        (a, b, c, d, min(a, c), max(a, c), min(b, d), max(b, d))
+        for a, b, c, d in zip(ux, uy, wx, wy, strict=True)
+    ]
+    disc = []
+    for mx, my, h, a, b, c, d in zip(
+        grid.edge_mid[:, 0].tolist(),
+        grid.edge_mid[:, 1].tolist(),
+        grid.edge_half.tolist(),
+        ux,
+        uy,
+        wx,
+        wy,
+        strict=True,
+    ):
+        dx, dy = c - a, d - b
+        disc.append((mx, my, h, a, b, dx, dy, dx * dx + dy * dy))
+    return _Tables(
+        lattice=grid.lattice,
+        ncols=grid.ncols,
+        width=float(terrain.width),
+        height=float(terrain.height),
+        inv_tile_w=1.0 / grid.tile_w,
+        inv_tile_h=1.0 / grid.tile_h,
+        tile_type=grid.tile_type.tolist(),
+        tile_edges=tile_edges,
+        ray_edges=ray_edges,
+        ray_stop=grid.ray_stop.tolist(),
+        ray_stop_inside=grid.ray_stop_inside.tolist(),
+        seg=seg,
+        disc=disc,
+        vx=terrain.vertices[:, 0].tolist(),
+        vy=terrain.vertices[:, 1].tolist(),
+        prv=terrain.vertex_prev.tolist(),
+        convex=grid.vertex_convex.tolist(),
+    )
 
 
 def _as_points(points: np.ndarray) -> np.ndarray:
@@ -143,13 +248,24 @@ def contains_points(terrain: Terrain, points: np.ndarray) -> np.ndarray:
         ``(k,)`` boolean array.
     """
     p = _as_points(points)
-    out = np.zeros(len(p), dtype=bool)
     if terrain.n_vertices == 0 or len(p) == 0:
-        return out
+        return np.zeros(len(p), dtype=bool)
+    if len(p) <= SCALAR_MAX_POINTS:
+        t = _tables(terrain)
+        w, h = t.width, t.height
+        return np.array(
+            [0.0 <= x <= w and 0.0 <= y <= h and _contains_xy(t, x, y) for x, y in p.tolist()],
+            dtype=bool,
+        )
+    return _contains_points_vec(terrain, p)
+
+
+def _contains_points_vec(terrain: Terrain, p: np.ndarray) -> np.ndarray:
+    out = np.zeros(len(p), dtype=bool)
     grid = terrain.grid
     in_rect = (p[:, 0] >= 0) & (p[:, 0] <= terrain.width)
     in_rect &= (p[:, 1] >= 0) & (p[:, 1] <= terrain.height)
-    idx = np.nonzero(in_rect)[0]
+    idx = in_rect.nonzero()[0]
     col, row = grid.tile_of(p[idx])
     tile = row * grid.ncols + col
     kind = grid.tile_type[tile]
@@ -167,41 +283,43 @@ def contains(terrain: Terrain, point: np.ndarray) -> bool:
     px, py = float(point[0]), float(point[1])
     if terrain.n_vertices == 0:
         return False
-    if not (0.0 <= px <= terrain.width and 0.0 <= py <= terrain.height):
+    t = _tables(terrain)
+    if not (0.0 <= px <= t.width and 0.0 <= py <= t.height):
         return False
-    grid = terrain.grid
-    return _contains_scalar(grid, _lists(terrain, grid), px, py)
+    return _contains_xy(t, px, py)
 
 
-def _contains_scalar(grid: GridIndex, t: _Lists, px: float, py: float) -> bool:
+def _contains_xy(t: _Tables, px: float, py: float) -> bool:
     """`contains` for a point of the terrain rectangle, in Python (`_inside_crossed`'s rule)."""
-    xs, ys, xp, yp = grid.lattice.lists
-    col = min(max(cell_index_scalar(px, xs, xp), 0), len(xs) - 2)
-    row = min(max(cell_index_scalar(py, ys, yp), 0), len(ys) - 2)
+    col, row = point_cell_scalar(px, py, t.lattice)
     tile = row * t.ncols + col
     kind = t.tile_type[tile]
-    if kind != _CROSSED:
-        return kind == _FILLED
-    offsets, edges, left_dup = t.offsets, t.edges, t.left_dup
-    vx, vy, nxt = t.vx, t.vy, t.nxt
+    if kind != _CROSSED_INT:
+        return kind == _FILLED_INT
+    seg = t.seg
     parity = t.ray_stop_inside[tile]
-    for j in range(tile, tile + t.ray_stop[tile] - col):
-        for k in range(offsets[j], offsets[j + 1]):
-            if j != tile and left_dup[k]:
-                continue
-            e = edges[k]
-            ux, uy, wx, wy = vx[e], vy[e], vx[nxt[e]], vy[nxt[e]]
-            side = orient2d_scalar(ux, uy, wx, wy, px, py)
-            if side == 0:
-                if (
-                    j == tile
-                    and min(ux, wx) <= px <= max(ux, wx)
-                    and min(uy, wy) <= py <= max(uy, wy)
-                ):
-                    return False  # on the boundary
-                continue
+    # The point's own tile: every edge, and a point on one of them is on the boundary.
+    for e in t.tile_edges[tile]:
+        ux, uy, wx, wy, xlo, xhi, ylo, yhi = seg[e]
+        side = orient2d_scalar(ux, uy, wx, wy, px, py)
+        if side == 0:
+            if xlo <= px <= xhi and ylo <= py <= yhi:
+                return False  # on the boundary
+            continue
+        w_above = wy > py
+        if (uy > py) != w_above and (side > 0) == w_above:
+            parity = not parity
+    # The rest of the ray: each edge once; one that does not straddle the ray's line cannot
+    # cross it (the half-open rule), whatever its orientation sign.
+    ray_edges = t.ray_edges
+    for j in range(tile + 1, tile + t.ray_stop[tile] - col):
+        for e in ray_edges[j]:
+            ux, uy, wx, wy = seg[e][:4]
             w_above = wy > py
-            if (uy > py) != w_above and (side > 0) == w_above:
+            if (uy > py) == w_above:
+                continue
+            side = orient2d_scalar(ux, uy, wx, wy, px, py)
+            if side != 0 and (side > 0) == w_above:
                 parity = not parity
     return parity
 
@@ -265,21 +383,58 @@ def segments_free(
     k = len(a)
     if terrain.n_vertices == 0 or k == 0:
         return np.ones(k, dtype=bool)
+    if k <= SCALAR_MAX_SEGMENTS:
+        free = _segments_free_scalar(terrain, a, b)
+        if free is not None:
+            return free
+    return _segments_free_vec(terrain, a, b, chunk_tiles)
+
+
+def _segments_free_scalar(terrain: Terrain, a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+    """`segments_free` one segment at a time in Python, or None where the vectorised pass is
+    cheaper (see SCALAR_MAX_SEGMENTS) or a coordinate is not finite (left to the vectorised
+    code, whose behaviour on those is its own)."""
+    t = _tables(terrain)
+    segments = list(zip(a.tolist(), b.tolist(), strict=True))
+    if len(segments) > SCALAR_ALWAYS_SEGMENTS:
+        iw, ih = t.inv_tile_w, t.inv_tile_h
+        cost = SCALAR_SEGMENT_TILES * len(segments)
+        for (ax, ay), (bx, by) in segments:
+            cost += abs(bx - ax) * iw + abs(by - ay) * ih
+        if not cost <= SCALAR_SEGMENTS_BUDGET:  # NaN included
+            return None
+    out = []
+    isfinite = math.isfinite
+    for (ax, ay), (bx, by) in segments:
+        if not isfinite(ax + ay + bx + by):  # also huge finite values: merely the slow path
+            return None
+        out.append(_free_xy(terrain, t, ax, ay, bx, by))
+    return np.array(out, dtype=bool)
+
+
+def _segments_free_vec(
+    terrain: Terrain, a: np.ndarray, b: np.ndarray, chunk_tiles: int = CHUNK_TILES
+) -> np.ndarray:
+    """`segments_free` in numpy passes (a and b ``(k, 2)`` float arrays, k > 0)."""
+    k = len(a)
     grid = terrain.grid
     out = np.empty(k, dtype=bool)
     # A zero-length segment is a point: free unless strictly inside (and its orientation tests
     # would all be degenerate zeros, the slow exact case).
     point = (a[:, 0] == b[:, 0]) & (a[:, 1] == b[:, 1])
     if point.any():
-        out[point] = ~contains_points(terrain, a[point])
-        rest = np.nonzero(~point)[0]
-        out[rest] = segments_free(terrain, a[rest], b[rest], chunk_tiles=chunk_tiles)
+        out[point] = ~_contains_points_vec(terrain, a[point])
+        rest = (~point).nonzero()[0]
+        if rest.size:
+            out[rest] = _segments_free_vec(terrain, a[rest], b[rest], chunk_tiles)
         return out
     # Expected tiles per segment (columns plus rows crossed, plus end tiles), to cut chunks.
     d = np.abs(b - a)
     cols = np.minimum(d[:, 0] / grid.tile_w, grid.ncols)  # a segment walks at most the grid
     rows = np.minimum(d[:, 1] / grid.tile_h, grid.nrows)
-    cost = np.cumsum(cols + rows + 3.0)
+    cost = (cols + rows + 3.0).cumsum()
+    if cost[-1] <= chunk_tiles:  # one chunk (a NaN goes on to arange, which rejects it)
+        return _free_chunk(terrain, grid, a, b)
     cuts = np.searchsorted(cost, np.arange(chunk_tiles, cost[-1], chunk_tiles))
     bounds = np.unique(np.concatenate([[0], cuts, [k]]))
     for s, e in itertools.pairwise(bounds):
@@ -291,34 +446,31 @@ def is_free(terrain: Terrain, a: np.ndarray, b: np.ndarray) -> bool:
     """Whether one segment is free (see `segments_free`; same rules, run in plain Python)."""
     if terrain.n_vertices == 0:
         return True
-    ax, ay, bx, by = float(a[0]), float(a[1]), float(b[0]), float(b[1])
+    return _free_xy(terrain, _tables(terrain), float(a[0]), float(a[1]), float(b[0]), float(b[1]))
+
+
+def _free_xy(terrain: Terrain, t: _Tables, ax: float, ay: float, bx: float, by: float) -> bool:
+    """`is_free` on Python floats (the numbered rules of the module docstring)."""
     if ax == bx and ay == by:
-        return not contains(terrain, (ax, ay))
-    grid = terrain.grid
-    t = _lists(terrain, grid)
-    ncols, kinds, offsets, edges = t.ncols, t.tile_type, t.offsets, t.edges
+        return not (0.0 <= ax <= t.width and 0.0 <= ay <= t.height and _contains_xy(t, ax, ay))
+    tiles = supercover_tiles(ax, ay, bx, by, t.lattice)
+    kinds = list(map(t.tile_type.__getitem__, tiles))
+    if _FILLED_INT in kinds:
+        return False
     candidates: set[int] = set()
-    touches_free = False
-    cells = supercover_cells(ax, ay, bx, by, grid.lattice)
-    for col, row in cells:
-        tile = row * ncols + col
-        kind = kinds[tile]
-        if kind == _FILLED:
-            return False
-        if kind == _FREE:
-            touches_free = True
-        else:
-            candidates.update(edges[offsets[tile] : offsets[tile + 1]])
+    candidates.update(*map(t.tile_edges.__getitem__, tiles))
     if len(candidates) > SCALAR_MAX_EDGES:
-        return bool(segments_free(terrain, [(ax, ay)], [(bx, by)])[0])
+        a = np.array([[ax, ay]])
+        b = np.array([[bx, by]])
+        return bool(_segments_free_vec(terrain, a, b)[0])
     touched = False
-    vx, vy, nxt, prv, convex = t.vx, t.vy, t.nxt, t.prv, t.convex
+    seg = t.seg
     xlo, xhi = (ax, bx) if ax <= bx else (bx, ax)
     ylo, yhi = (ay, by) if ay <= by else (by, ay)
     for e in candidates:
-        ux, uy = vx[e], vy[e]
-        n = nxt[e]
-        wx, wy = vx[n], vy[n]
+        ux, uy, wx, wy, exlo, exhi, eylo, eyhi = seg[e]
+        if exlo > xhi or exhi < xlo or eylo > yhi or eyhi < ylo:
+            continue  # bounding boxes apart: no contact (the vectorised code's first filter)
         o_u = orient2d_scalar(ax, ay, bx, by, ux, uy)
         o_w = orient2d_scalar(ax, ay, bx, by, wx, wy)
         if o_u == o_w and o_u != 0:
@@ -337,20 +489,21 @@ def is_free(terrain: Terrain, a: np.ndarray, b: np.ndarray) -> bool:
                 return False
         if o_u == 0 and xlo <= ux <= xhi and ylo <= uy <= yhi:
             touched = True
-            p = prv[e]
-            px, py = vx[p], vy[p]
+            p = t.prv[e]
+            px, py = t.vx[p], t.vy[p]
+            convex = t.convex[e]
             for tx, ty, o_t in ((bx, by, o_b), (ax, ay, o_a)):
                 if tx == ux and ty == uy:
                     continue
                 left_out = o_t > 0  # orient(u, next, target), next being w
                 left_in = orient2d_scalar(px, py, ux, uy, tx, ty) > 0
-                if (left_out and left_in) if convex[e] else (left_out or left_in):
+                if (left_out and left_in) if convex else (left_out or left_in):
                     return False  # through the vertex into the obstacle's angle
-    if touched or touches_free or not cells:
+    if touched or _FREE_INT in kinds or not tiles:
         return True
-    if not (0.0 <= ax <= terrain.width and 0.0 <= ay <= terrain.height):
+    if not (0.0 <= ax <= t.width and 0.0 <= ay <= t.height):
         return True
-    return not _contains_scalar(grid, t, ax, ay)
+    return not _contains_xy(t, ax, ay)
 
 
 def _in_box(px: float, py: float, ux: float, uy: float, wx: float, wy: float) -> bool:
@@ -418,14 +571,14 @@ def _segment_edge_pairs(
     # Bounding boxes apart: no contact. Cheaper than the orientations, and most pairs end here.
     near = (np.minimum(ux, wx) <= np.maximum(ax, bx)) & (np.maximum(ux, wx) >= np.minimum(ax, bx))
     near &= (np.minimum(uy, wy) <= np.maximum(ay, by)) & (np.maximum(uy, wy) >= np.minimum(ay, by))
-    sel = np.nonzero(near)[0]
+    sel = near.nonzero()[0]
     pair_seg, edge = pair_seg[sel], edge[sel]
     ux, uy, wx, wy = ux[sel], uy[sel], wx[sel], wy[sel]
     ax, ay, bx, by = ax[sel], ay[sel], bx[sel], by[sel]
     o_u = orient2d_xy(ax, ay, bx, by, ux, uy)
     o_w = orient2d_xy(ax, ay, bx, by, wx, wy)
     # Both edge ends strictly on one side of the segment's line: no contact either.
-    sel = np.nonzero((o_u != o_w) | (o_u == 0))[0]
+    sel = ((o_u != o_w) | (o_u == 0)).nonzero()[0]
     if sel.size == 0:
         return blocked, touched
     pair_seg, edge, o_u, o_w = pair_seg[sel], edge[sel], o_u[sel], o_w[sel]
@@ -445,7 +598,7 @@ def _segment_edge_pairs(
     # An end point inside an edge: the obstacle lies left of its (counter-clockwise) edges.
     enter = crossing | (a_inner & (o_b > 0)) | (b_inner & (o_a > 0))
 
-    at = np.nonzero(u_on)[0]
+    at = u_on.nonzero()[0]
     if at.size:
         # The edge's start vertex lies on the segment: look along the segment from it, forwards
         # (towards b) and backwards (towards a), for a direction strictly inside the obstacle's
@@ -503,16 +656,53 @@ def _circle_candidates(
 
 def _distinct_csr(owner: np.ndarray, value: np.ndarray, n_owners: int, n_values: int):
     """Sorted distinct (owner, value) pairs as CSR ``(offsets, values)``."""
-    key = np.unique(owner * max(n_values, 1) + value)
-    owner, value = np.divmod(key, max(n_values, 1))
+    n = max(n_values, 1)
+    key = owner * n + value
+    key.sort()
+    keep = np.empty(len(key), dtype=bool)
+    keep[:1] = True
+    np.not_equal(key[1:], key[:-1], out=keep[1:])  # np.unique's rule, without its overhead
+    owner, value = np.divmod(key[keep], n)
     return offsets_from_owners(owner, n_owners), value
 
 
 def _circle_args(centers: np.ndarray, radius: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
     c = _as_points(centers)
-    r = np.broadcast_to(np.asarray(radius, dtype=np.float64), (len(c),)).copy()
-    r[~(r >= 0)] = -1.0  # negative or NaN radius: an empty disc, dropped by _circle_candidates
+    r = np.asarray(radius, dtype=np.float64)
+    # A negative or NaN radius is an empty disc: -1, dropped by _circle_candidates.
+    if r.ndim == 0:  # the common case, without broadcast_to's cost
+        value = float(r)
+        return c, np.full(len(c), value if value >= 0 else -1.0)
+    r = np.broadcast_to(r, (len(c),)).copy()
+    r[~(r >= 0)] = -1.0
     return c, r
+
+
+def _circles_scalar(terrain: Terrain, c: np.ndarray, r: np.ndarray, one) -> tuple | None:
+    """A many-disc query as CSR, one disc at a time by ``one(tables, cx, cy, r)``; None where
+    the vectorised code is cheaper (see SCALAR_MAX_CIRCLES) or a centre is not finite."""
+    t = _tables(terrain)
+    discs = list(zip(c.tolist(), r.tolist(), strict=True))
+    iw, ih = 2.0 * t.inv_tile_w, 2.0 * t.inv_tile_h
+    tiles = 0.0
+    for _, cr in discs:
+        if cr >= 0:
+            tiles += (cr * iw + 2.0) * (cr * ih + 2.0)
+    if not tiles <= SCALAR_CIRCLES_TILES:  # an infinite radius included
+        return None
+    offsets = [0]
+    values: list[int] = []
+    isfinite = math.isfinite
+    for (cx, cy), cr in discs:
+        if not isfinite(cx + cy):
+            return None
+        if cr >= 0:
+            hits = one(t, cx, cy, cr)
+            if hits is None:
+                return None
+            values += hits
+        offsets.append(len(values))
+    return np.array(offsets, dtype=np.int64), np.array(values, dtype=np.int64)
 
 
 def edges_in_circles(
@@ -536,6 +726,16 @@ def edges_in_circles(
     c, r = _circle_args(centers, radius)
     if terrain.n_vertices == 0 or len(c) == 0:
         return np.zeros(len(c) + 1, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    if len(c) <= SCALAR_MAX_CIRCLES:
+        out = _circles_scalar(terrain, c, r, _disc_edges)
+        if out is not None:
+            return out
+    return _edges_in_circles_vec(terrain, c, r)
+
+
+def _edges_in_circles_vec(
+    terrain: Terrain, c: np.ndarray, r: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     grid = terrain.grid
     circle, edge = _circle_candidates(terrain, c, r)
     cx, cy, cr = c[:, 0][circle], c[:, 1][circle], r[circle]
@@ -544,7 +744,7 @@ def edges_in_circles(
     reach = (cr + grid.edge_half[edge]) * (1.0 + 1e-12)
     mx = grid.edge_mid[:, 0][edge] - cx
     my = grid.edge_mid[:, 1][edge] - cy
-    near = np.nonzero(mx * mx + my * my <= reach * reach)[0]
+    near = (mx * mx + my * my <= reach * reach).nonzero()[0]
     circle, edge = circle[near], edge[near]
     coords = grid.edge_coords
     hit = segments_meet_disc(
@@ -561,56 +761,55 @@ def edges_in_circle(terrain: Terrain, center: np.ndarray, radius: float) -> np.n
     cx, cy, r = float(center[0]), float(center[1]), float(radius)
     if terrain.n_vertices == 0 or not r >= 0:
         return np.zeros(0, dtype=np.int64)
-    grid = terrain.grid
-    t = _lists(terrain, grid)
-    candidates = _square_edges(grid, t, cx, cy, r)
-    if len(candidates) > 4 * SCALAR_MAX_EDGES:
-        return edges_in_circles(terrain, (cx, cy), r)[1]
-    vx, vy, nxt = t.vx, t.vy, t.nxt
-    mid_x, mid_y, half = t.mid_x, t.mid_y, t.half
-    r2 = r * r
-    hits = []
-    for e in candidates:
-        reach = (r + half[e]) * (1.0 + 1e-12)
-        dmx, dmy = mid_x[e] - cx, mid_y[e] - cy
-        if dmx * dmx + dmy * dmy > reach * reach:
-            continue  # the edge's bounding circle misses the disc
-        ux, uy = vx[e], vy[e]
-        n = nxt[e]
-        if _point_segment_distance_sq(cx, cy, ux, uy, vx[n], vy[n]) <= r2:
-            hits.append(e)
-    hits.sort()
+    hits = _disc_edges(_tables(terrain), cx, cy, r)
+    if hits is None:
+        c, rr = _circle_args((cx, cy), r)
+        return _edges_in_circles_vec(terrain, c, rr)[1]
     return np.array(hits, dtype=np.int64)
 
 
-def _square_edges(grid: GridIndex, t: _Lists, cx: float, cy: float, r: float) -> set[int]:
+def _square_candidates(t: _Tables, cx: float, cy: float, r: float) -> set[int]:
     """Distinct edges of the crossed tiles of the disc's bounding square."""
-    xs, ys, xp, yp = grid.lattice.lists
-    c0 = max(cell_index_low_scalar(cx - r, xs, xp), 0)
-    c1 = min(cell_index_scalar(cx + r, xs, xp), t.ncols - 1)
-    r0 = max(cell_index_low_scalar(cy - r, ys, yp), 0)
-    r1 = min(cell_index_scalar(cy + r, ys, yp), len(ys) - 2)
-    offsets, edges, kinds = t.offsets, t.edges, t.tile_type
+    c0, c1, r0, r1 = box_cells_scalar(cx - r, cy - r, cx + r, cy + r, t.lattice)
     out: set[int] = set()
-    for row in range(r0, r1 + 1):
-        base = row * t.ncols
-        for tile in range(base + c0, base + c1 + 1):
-            if kinds[tile] == _CROSSED:
-                out.update(edges[offsets[tile] : offsets[tile + 1]])
+    if c0 <= c1:
+        lists, ncols = t.tile_edges, t.ncols
+        update = out.update
+        for base in range(r0 * ncols + c0, r1 * ncols + c0 + 1, ncols):
+            update(*lists[base : base + c1 - c0 + 1])
     return out
 
 
-def _point_segment_distance_sq(
-    px: float, py: float, ux: float, uy: float, wx: float, wy: float
-) -> float:
-    """`colony.geometry.circle.point_segment_distance_sq` on Python floats (same formula)."""
-    dx, dy = wx - ux, wy - uy
-    qx, qy = px - ux, py - uy
-    dd = dx * dx + dy * dy
-    s = (qx * dx + qy * dy) / dd if dd > 0 else 0.0
-    s = min(max(s, 0.0), 1.0)
-    ex, ey = px - (ux + s * dx), py - (uy + s * dy)
-    return ex * ex + ey * ey
+def _disc_edges(t: _Tables, cx: float, cy: float, r: float) -> list[int] | None:
+    """`edges_in_circle` for a non-negative radius, as a sorted list; None past the crossover.
+
+    The bounding-circle prefilter and `point_segment_distance_sq` of the vectorised code, on
+    Python floats with the same operations in the same order, so the same decisions.
+    """
+    candidates = _square_candidates(t, cx, cy, r)
+    if len(candidates) > SCALAR_MAX_CIRCLE_EDGES:
+        return None
+    disc = t.disc
+    r2 = r * r
+    pad = 1.0 + 1e-12
+    hits = []
+    for e in candidates:
+        mx, my, half, ux, uy, dx, dy, dd = disc[e]
+        reach = (r + half) * pad
+        mx -= cx
+        my -= cy
+        if mx * mx + my * my > reach * reach:
+            continue  # the edge's bounding circle misses the disc
+        qx = cx - ux
+        qy = cy - uy
+        s = (qx * dx + qy * dy) / dd if dd > 0 else 0.0
+        s = 0.0 if s < 0.0 else (1.0 if s > 1.0 else s)
+        ex = cx - (ux + s * dx)
+        ey = cy - (uy + s * dy)
+        if ex * ex + ey * ey <= r2:
+            hits.append(e)
+    hits.sort()
+    return hits
 
 
 def vertices_in_circles(
@@ -624,6 +823,16 @@ def vertices_in_circles(
     c, r = _circle_args(centers, radius)
     if terrain.n_vertices == 0 or len(c) == 0:
         return np.zeros(len(c) + 1, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    if len(c) <= SCALAR_MAX_CIRCLES:
+        out = _circles_scalar(terrain, c, r, _disc_vertices)
+        if out is not None:
+            return out
+    return _vertices_in_circles_vec(terrain, c, r)
+
+
+def _vertices_in_circles_vec(
+    terrain: Terrain, c: np.ndarray, r: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     circle, edge = _circle_candidates(terrain, c, r)
     vertex = terrain.edges[edge, 0]
     dx = terrain.vertices[:, 0][vertex] - c[:, 0][circle]
@@ -638,15 +847,29 @@ def vertices_in_circle(terrain: Terrain, center: np.ndarray, radius: float) -> n
     cx, cy, r = float(center[0]), float(center[1]), float(radius)
     if terrain.n_vertices == 0 or not r >= 0:
         return np.zeros(0, dtype=np.int64)
-    grid = terrain.grid
-    t = _lists(terrain, grid)
+    hits = _disc_vertices(_tables(terrain), cx, cy, r)
+    if hits is None:
+        c, rr = _circle_args((cx, cy), r)
+        return _vertices_in_circles_vec(terrain, c, rr)[1]
+    return np.array(hits, dtype=np.int64)
+
+
+def _disc_vertices(t: _Tables, cx: float, cy: float, r: float) -> list[int] | None:
+    """`vertices_in_circle` for a non-negative radius, as a sorted list; None past the crossover.
+
+    Edge e starts at vertex e (Terrain's layout), so the candidate edges name the candidate
+    vertices.
+    """
+    candidates = _square_candidates(t, cx, cy, r)
+    if len(candidates) > SCALAR_MAX_CIRCLE_VERTICES:
+        return None
     vx, vy = t.vx, t.vy
     r2 = r * r
-    # Edge e starts at vertex e (Terrain's layout), so candidate edges name candidate vertices.
-    hits = [
-        v
-        for v in _square_edges(grid, t, cx, cy, r)
-        if (vx[v] - cx) * (vx[v] - cx) + (vy[v] - cy) * (vy[v] - cy) <= r2
-    ]
+    hits = []
+    for v in candidates:
+        dx = vx[v] - cx
+        dy = vy[v] - cy
+        if dx * dx + dy * dy <= r2:
+            hits.append(v)
     hits.sort()
-    return np.array(hits, dtype=np.int64)
+    return hits

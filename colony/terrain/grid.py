@@ -26,7 +26,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from enum import IntEnum
-from typing import TYPE_CHECKING
+from functools import cached_property
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -209,6 +210,16 @@ class GridIndex:
         """Number of rows."""
         return self.lattice.nrows
 
+    @cached_property
+    def memo(self) -> dict[str, Any]:
+        """Per-grid store for tables derived from the grid, built once by their users.
+
+        `colony.terrain.collision` keeps its Python-list copies of the arrays here (its scalar
+        queries read them on every call); an attribute of the grid is cheaper to reach than a
+        weak dictionary keyed by it, and it lives and dies with the grid.
+        """
+        return {}
+
     @property
     def n_tiles(self) -> int:
         """Number of tiles."""
@@ -225,8 +236,8 @@ class GridIndex:
         """
         p = np.asarray(points, dtype=np.float64)
         lat = self.lattice
-        col = np.clip(cell_index(p[..., 0], lat.xs, lat.xs_pad), 0, lat.ncols - 1)
-        row = np.clip(cell_index(p[..., 1], lat.ys, lat.ys_pad), 0, lat.nrows - 1)
+        col = np.minimum(np.maximum(cell_index(p[..., 0], lat.xs, lat.xs_pad), 0), lat.ncols - 1)
+        row = np.minimum(np.maximum(cell_index(p[..., 1], lat.ys, lat.ys_pad), 0), lat.nrows - 1)
         return col, row
 
     def tile_id(self, col: np.ndarray, row: np.ndarray) -> np.ndarray:
