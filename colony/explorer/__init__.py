@@ -1,5 +1,7 @@
 """The explorer: its memory of the terrain (the paper's POT), links, path manager, decisions."""
 
+from colony.explorer.explorer import Event, Explorer, ExplorerStatus, Frontier
+from colony.explorer.links import LinkGraph, LinkState
 from colony.explorer.memory import (
     Chain,
     CutNode,
@@ -8,12 +10,22 @@ from colony.explorer.memory import (
     SegmentCoverage,
     TerrainMemory,
 )
+from colony.explorer.planner import KnownParts, PathManager, Plan
 
 __all__ = [
     "Chain",
     "CutNode",
     "EdgeState",
+    "Event",
+    "Explorer",
+    "ExplorerStatus",
+    "Frontier",
+    "KnownParts",
+    "LinkGraph",
+    "LinkState",
     "MemorySnapshot",
+    "PathManager",
+    "Plan",
     "SegmentCoverage",
     "TerrainMemory",
 ]

@@ -1,0 +1,839 @@
+"""Links between memory nodes: the graph the explorer plans on (paper, section 4).
+
+Two memory nodes are **linked** when the straight segment between them
+
+(a) is free in the true terrain (no point in an obstacle's interior), and
+(b) lies wholly inside the explored area (the union of the explorer's capsules).
+
+Test (a) gives nothing away, because (b) requires the segment to lie where the explorer has
+already looked (paper, "Ažuriranje povezanosti PNOD-ova"). A link's weight is its length.
+
+`LinkGraph` keeps the links of one `TerrainMemory` and updates them incrementally, only when asked
+(`LinkGraph.update`; the path manager asks before it plans, as the paper does: "the links are
+updated only when necessary, mostly before computing a path").
+
+Link states (paper, "TPN"/"TPI" and the link tables)
+====================================================
+
+- **vertex node - vertex node**, seeded from TPN (`Terrain.visibility`, exact): *impossible* when
+  TPN says the vertices do not see each other (never tested again); *possible-1* while one of the
+  two vertices is not seen yet; *possible-2* once both are seen and the segment is not yet wholly
+  explored (its covered stretches and the capsules already tested are kept); *exists*.
+- **cut node - vertex node**, for the cut node's lifetime, seeded from the TPI column of its edge:
+  *none* gives *impossible*; *whole* and *partial* give *possible-1*, then as above.
+  **(deviation)** The paper runs test (a) for a *partial* pair when the cut node is made; here test
+  (a) of every cut-node pair is deferred until test (b) passes, and is also run for *whole* pairs.
+  The links are the same (a link exists exactly when both tests pass) but far fewer segment
+  queries are made, since most cut nodes vanish (the stretch grows) long before any of their
+  segments is wholly explored; and TPI's *whole* is the paper's midpoint test, not a proof that
+  the whole edge is visible (`colony.terrain.visibility`), so it must not stand in for test (a).
+- **cut node - cut node**: never linked (a cut node vanishes as soon as the explorer reaches it).
+
+Chain links are links too: a fully explored edge links its two vertex nodes, and a cut node is
+linked to the vertex node at the other end of its stretch (when that end is a vertex). Such a
+segment runs along an obstacle edge and was seen from inside the view circle, so test (b) holds
+by construction and is not run; test (a) is run once (an edge is free on a valid terrain, but not
+where obstacles overlap, as on hand-made terrains built without validation, and a cut node's
+point is rounded, see `cut_point`).
+
+**Trail nodes (deviation, decided).** The paper's graph holds memory nodes only, and nothing makes
+it connected: two nodes seen from different places need not see each other through explored
+ground. The product promises that every return path equals the known optimum, so a known way
+home must always exist. The explorer's own path is such a way: every capsule's spine (from one
+turning point to the next) was walked, so it is free and explored. The graph therefore also holds
+the capsules' spine ends as *trail nodes* (ids ``-1, -2, ...``; a spine end that is exactly a seen
+vertex is that vertex node), linked along the spines (each spine is checked with
+`Terrain.is_free` once, since a walked segment is free only up to rounding: lazily, when a
+planned path uses it, `verify_path`). Trail nodes are not linked to memory nodes otherwise; the
+temporary end nodes link to them (`end_links`).
+
+Incremental test (b)
+====================
+
+Every pending (*possible-2*) candidate keeps the stretches of its segment already covered, as an
+interval set in the segment parameter, and the number of the memory's closed capsules already
+tested. An update tests each candidate only against the capsules added since, and of those only
+the capsules whose bounding box meets the candidate's (a vectorised box test, then the exact
+segment-capsule intersection for the pairs left, `pair_params`). The open capsule (from the last
+turning point to the current position) grows, so it is tested every update and its stretches are
+not stored, as `TerrainMemory.covers_segment` does. When a candidate is covered it becomes a link
+(after test (a) for cut-node pairs) and its record is dropped.
+
+State held (per explorer) grows with what was seen: dicts keyed by node and by node pair, arrays
+of the pending candidates; no terrain-sized table. The terrain-wide TPN and TPI are shared.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from dataclasses import dataclass, field
+from enum import IntEnum
+from typing import TYPE_CHECKING, Any
+
+import networkx as nx
+import numpy as np
+
+from colony.geometry.intervals import TOL, Pairs, normalize
+from colony.geometry.primitives import orient2d_scalar
+from colony.terrain.tangent import enters_interior
+
+if TYPE_CHECKING:
+    from colony.explorer.memory import TerrainMemory
+
+__all__ = ["LinkGraph", "LinkState", "coverage_of_segments", "cut_point", "pair_params"]
+
+# Most (segment, capsule) box tests evaluated in one numpy pass.
+_BOX_CHUNK = 1 << 20
+
+
+class LinkState(IntEnum):
+    """State of a candidate link (the paper's link tables)."""
+
+    IMPOSSIBLE = 0
+    POSSIBLE_1 = 1
+    POSSIBLE_2 = 2
+    EXISTS = 3
+
+
+# ---------------------------------------------------------------------- geometry (vectorised)
+
+
+def _disc_params(
+    p: np.ndarray, d: np.ndarray, dd: np.ndarray, c: np.ndarray, r: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Row-wise parameters where the line ``p + t d`` is inside disc ``(c, r)``."""
+    f = p - c
+    qb = np.einsum("ij,ij->i", f, d)
+    qc = np.einsum("ij,ij->i", f, f) - r * r
+    disc = qb * qb - dd * qc
+    ok = disc >= 0.0
+    root = np.sqrt(np.where(ok, disc, 0.0))
+    q = -(qb + np.copysign(root, qb))  # stable roots (citardauq), as in colony.geometry.capsule
+    safe_q = np.where(q != 0.0, q, 1.0)
+    r1 = q / dd
+    r2 = np.where(q != 0.0, qc / safe_q, 0.0)
+    lo = np.where(ok, np.minimum(r1, r2), np.inf)
+    hi = np.where(ok, np.maximum(r1, r2), -np.inf)
+    return lo, hi
+
+
+def _slab(f0: np.ndarray, f1: np.ndarray, lo: Any, hi: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Parameters t with ``lo <= f0 + f1 t <= hi``, row-wise."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ta = (lo - f0) / f1
+        tb = (hi - f0) / f1
+    t0 = np.minimum(ta, tb)
+    t1 = np.maximum(ta, tb)
+    flat = f1 == 0.0
+    inside = (f0 >= lo) & (f0 <= hi)
+    t0 = np.where(flat, np.where(inside, -np.inf, np.inf), t0)
+    t1 = np.where(flat, np.where(inside, np.inf, -np.inf), t1)
+    return t0, t1
+
+
+def pair_params(a: np.ndarray, b: np.ndarray, caps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Parameter interval of segment ``a[i]-b[i]`` inside capsule ``caps[i]``, for every row.
+
+    The row-wise twin of `colony.geometry.capsule.segment_capsule_params` (same closed forms:
+    the two end discs and the rectangle between them), for many segments against many capsules.
+
+    Args:
+        a: ``(k, 2)`` segment starts.
+        b: ``(k, 2)`` segment ends.
+        caps: ``(k, 5)`` capsules ``(ax, ay, bx, by, r)``.
+
+    Returns:
+        ``(lo, hi)`` clipped to ``[0, 1]``; ``lo > hi`` where the segment misses the capsule. A
+        zero-length segment gets ``[0, 1]`` when its point is inside.
+    """
+    a = np.asarray(a, dtype=np.float64).reshape(-1, 2)
+    b = np.asarray(b, dtype=np.float64).reshape(-1, 2)
+    caps = np.asarray(caps, dtype=np.float64).reshape(-1, 5)
+    d = b - a
+    dd = np.einsum("ij,ij->i", d, d)
+    point = dd == 0.0
+    safe_dd = np.where(point, 1.0, dd)
+    c0, c1, r = caps[:, 0:2], caps[:, 2:4], caps[:, 4]
+    lo_a, hi_a = _disc_params(a, d, safe_dd, c0, r)
+    lo_b, hi_b = _disc_params(a, d, safe_dd, c1, r)
+    axis = c1 - c0
+    length = np.hypot(axis[:, 0], axis[:, 1])
+    long = length > 0.0
+    safe = np.where(long, length, 1.0)
+    u = axis / safe[:, None]
+    n = np.stack([-u[:, 1], u[:, 0]], axis=1)
+    f = a - c0
+    s0, s1 = _slab(np.einsum("ij,ij->i", f, u), np.einsum("ij,ij->i", u, d), 0.0, length)
+    w0, w1 = _slab(np.einsum("ij,ij->i", f, n), np.einsum("ij,ij->i", n, d), -r, r)
+    lo_r = np.where(long, np.maximum(s0, w0), np.inf)
+    hi_r = np.where(long, np.minimum(s1, w1), -np.inf)
+    empty = lo_r > hi_r
+    lo_r = np.where(empty, np.inf, lo_r)
+    hi_r = np.where(empty, -np.inf, hi_r)
+    lo = np.minimum(np.minimum(lo_a, lo_b), lo_r)
+    hi = np.maximum(np.maximum(hi_a, hi_b), hi_r)
+    if point.any():
+        # A point: inside when within r of the capsule's spine.
+        t = np.einsum("ij,ij->i", a - c0, axis) / np.where(long, length * length, 1.0)
+        t = np.clip(np.where(long, t, 0.0), 0.0, 1.0)
+        e = a - (c0 + t[:, None] * axis)
+        inside = np.einsum("ij,ij->i", e, e) <= r * r
+        lo = np.where(point, np.where(inside, 0.0, 1.0), lo)
+        hi = np.where(point, np.where(inside, 1.0, 0.0), hi)
+    return np.maximum(lo, 0.0), np.minimum(hi, 1.0)
+
+
+def _box_pairs(seg: np.ndarray, caps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(segment row, capsule row)`` of every pair whose bounding boxes meet."""
+    k, m = len(seg), len(caps)
+    if k == 0 or m == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    s_lo = np.minimum(seg[:, 0:2], seg[:, 2:4])
+    s_hi = np.maximum(seg[:, 0:2], seg[:, 2:4])
+    r = caps[:, 4:5]
+    c_lo = np.minimum(caps[:, 0:2], caps[:, 2:4]) - r
+    c_hi = np.maximum(caps[:, 0:2], caps[:, 2:4]) + r
+    rows: list[np.ndarray] = []
+    cols: list[np.ndarray] = []
+    step = max(1, _BOX_CHUNK // m)
+    for s in range(0, k, step):
+        lo, hi = s_lo[s : s + step, None, :], s_hi[s : s + step, None, :]
+        meet = np.all((lo <= c_hi[None, :, :]) & (hi >= c_lo[None, :, :]), axis=2)
+        i, j = np.nonzero(meet)
+        rows.append(i + s)
+        cols.append(j)
+    return np.concatenate(rows), np.concatenate(cols)
+
+
+def _merge(
+    owner: np.ndarray, lo: np.ndarray, hi: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Union of intervals per owner, all owners at once: ``(owner, lo, hi)`` of the union.
+
+    Each owner's intervals (in ``[0, 1]``) are shifted by twice the owner's number, so that one
+    sort-and-sweep (`colony.geometry.intervals.normalize`) merges every owner's set without ever
+    joining two owners (their shifted sets are at least 1 apart).
+    """
+    if owner.size == 0:
+        z = np.zeros(0)
+        return owner.astype(np.int64), z, z
+    off = 2.0 * owner.astype(np.float64)
+    merged = normalize(np.stack([lo + off, hi + off], axis=1), TOL)
+    own = np.floor(merged[:, 0] * 0.5).astype(np.int64)
+    base = 2.0 * own
+    return own, merged[:, 0] - base, merged[:, 1] - base
+
+
+def coverage_of_segments(
+    seg: np.ndarray, capsules: np.ndarray, prior: list[Pairs] | None = None
+) -> tuple[np.ndarray, list[Pairs]]:
+    """Test (b) for many segments at once: which lie wholly inside the union of the capsules.
+
+    Args:
+        seg: ``(k, 4)`` segments ``(ax, ay, bx, by)``.
+        capsules: ``(m, 5)`` capsules.
+        prior: Per segment, stretches already known to be covered (or None).
+
+    Returns:
+        ``(covered, stretches)``: ``(k,)`` bool, and per segment its covered stretches (the
+        union of ``prior`` and what these capsules cover), ``((0.0, 1.0),)`` when covered.
+    """
+    k = len(seg)
+    stretches: list[Pairs] = list(prior) if prior is not None else [() for _ in range(k)]
+    covered = np.zeros(k, dtype=bool)
+    if k == 0:
+        return covered, stretches
+    si, ci = _box_pairs(seg, capsules)
+    own_l: list[np.ndarray] = []
+    lo_l: list[np.ndarray] = []
+    hi_l: list[np.ndarray] = []
+    if si.size:
+        lo, hi = pair_params(seg[si, 0:2], seg[si, 2:4], capsules[ci])
+        keep = hi > lo  # a tangent (one point) counts as none (paper)
+        own_l.append(si[keep])
+        lo_l.append(lo[keep])
+        hi_l.append(hi[keep])
+    touched = np.unique(np.concatenate(own_l)) if own_l else np.zeros(0, dtype=np.int64)
+    if touched.size == 0:
+        return covered, stretches
+    # Prior stretches of the touched segments join the sweep.
+    po, pl, ph = [], [], []
+    for s in touched.tolist():
+        for a, b in stretches[s]:
+            po.append(s)
+            pl.append(a)
+            ph.append(b)
+    if po:
+        own_l.append(np.array(po, dtype=np.int64))
+        lo_l.append(np.array(pl))
+        hi_l.append(np.array(ph))
+    own, lo, hi = _merge(np.concatenate(own_l), np.concatenate(lo_l), np.concatenate(hi_l))
+    full = (lo <= TOL) & (hi >= 1.0 - TOL)
+    covered[own[full]] = True
+    bounds = [*np.searchsorted(own, touched, side="left").tolist(), len(own)]
+    lo_list, hi_list = lo.tolist(), hi.tolist()
+    for n_, s in enumerate(touched.tolist()):
+        if covered[s]:
+            stretches[s] = ((0.0, 1.0),)
+        else:
+            a0, a1 = bounds[n_], bounds[n_ + 1]
+            stretches[s] = tuple(zip(lo_list[a0:a1], hi_list[a0:a1], strict=True))
+    return covered, stretches
+
+
+# ---------------------------------------------------------------------- cut node points
+
+_ULP = 2.0**-52
+
+
+# Offset of a cut node's planner point off its edge, relative to the terrain's size: a hundred
+# times the memory's dead band for "on a line" (1e-9 of the size), far above rounding.
+_CUT_OFFSET_REL = 1e-7
+
+
+def cut_point(terrain: Any, edge: int, position: Any) -> tuple[float, float]:
+    """A cut node's point as the planner uses it: just outside its edge.
+
+    The memory computes a cut node's point as ``s0 + t (s1 - s0)``, which rounds a hair into the
+    obstacle about half of the time; a segment ending there is then not free for the exact
+    collision test, although the node is on the boundary. Worse, an explorer that heads for cut
+    nodes ends up walking *on* the edge's line, and from there the memory cannot follow the edge
+    past its end vertex (its "facing the explorer" test is an exact orientation, zero on the
+    line). So the planner uses the point moved along the edge's outward normal by ``1e-7`` of the
+    terrain's size (and at least until it is not strictly left of the edge, i.e. inside): the
+    explorer then walks just outside the edge. (The memory's own point is kept for everything the
+    memory compares, e.g. stretch ends.)
+    """
+    x, y = float(position[0]), float(position[1])
+    a = int(terrain.edges[edge, 0])
+    b = int(terrain.edges[edge, 1])
+    ax, ay = float(terrain.vertices[a, 0]), float(terrain.vertices[a, 1])
+    bx, by = float(terrain.vertices[b, 0]), float(terrain.vertices[b, 1])
+    dx, dy = bx - ax, by - ay
+    norm = math.hypot(dx, dy)
+    if norm == 0.0:
+        return (x, y)
+    nx_, ny_ = dy / norm, -dx / norm  # right of a -> b: outside (rings are counter-clockwise)
+    off = _CUT_OFFSET_REL * max(1.0, float(terrain.width), float(terrain.height))
+    q = (x + off * nx_, y + off * ny_)
+    eps = max(abs(x), abs(y), 1.0) * _ULP
+    for _ in range(64):
+        if orient2d_scalar(ax, ay, bx, by, q[0], q[1]) < 0:
+            break
+        off = 2.0 * off + eps
+        q = (x + off * nx_, y + off * ny_)
+    width, height = float(terrain.width), float(terrain.height)
+    return (min(max(q[0], 0.0), width), min(max(q[1], 0.0), height))
+
+
+# ---------------------------------------------------------------------- the link graph
+
+
+@dataclass
+class _Cut:
+    """What the link graph keeps of a live cut node (for its lifetime)."""
+
+    edge: int
+    position: tuple[float, float]  # the planner's point (`cut_point`)
+    raw: tuple[float, float]  # the memory's point
+    column: dict[int, int]  # TPI column of its edge: vertex -> state (PARTIAL or WHOLE)
+    failed: set[int] = field(default_factory=set)  # vertices for which test (a) failed
+
+
+class LinkGraph:
+    """The links of one explorer's memory, updated incrementally (paper, section 4).
+
+    Nodes: vertex nodes (their vertex index), live cut nodes (their memory id, ``>= n``) and trail
+    nodes (negative ids; see the module docstring). `graph` gives the links as a networkx graph
+    with the lengths as ``weight``; the path manager plans on it with temporary end nodes
+    (`end_links`).
+
+    Args:
+        memory: The explorer's memory (read through its public API; never modified).
+
+    Attributes:
+        memory: The memory.
+        stats: Counters and seconds spent (``updates``, ``candidates_tested``, ``capsule_pairs``,
+            ``free_tests``, ``links``, ``seconds``), for benchmarks.
+    """
+
+    def __init__(self, memory: TerrainMemory) -> None:
+        self.memory = memory
+        self.terrain = memory.terrain
+        self._n = self.terrain.n_vertices
+        self._vis = self.terrain.visibility if self._n else None
+        self._g = nx.Graph()
+        self._pos: dict[int, tuple[float, float]] = {}
+        self._vertices: set[int] = set()
+        self._vertex_at: dict[tuple[float, float], int] = {}
+        self._cuts: dict[int, _Cut] = {}
+        self._full: set[int] = set()
+        self._trail_at: dict[tuple[float, float], int] = {}
+        self._next_trail = -1
+        self._trail_caps = 0
+        # Pending (possible-2) candidates in slots: key (i < j), segment, capsules tested, covered
+        # stretches.
+        self._slot: dict[tuple[int, int], int] = {}
+        self._keys: list[tuple[int, int] | None] = []
+        self._seg = np.zeros((16, 4))
+        self._tested = np.full(16, -1, dtype=np.int64)
+        self._cov: list[Pairs] = []
+        self._free_slots: list[int] = []
+        self._of_cut: dict[int, set[tuple[int, int]]] = {}
+        self._failed: set[tuple[int, int]] = set()  # vertex pairs whose test (a) failed (none)
+        self._unverified: set[tuple[int, int]] = set()  # trail links not checked yet
+        self._seen_key: tuple[Any, ...] | None = None
+        self.stats: dict[str, float] = {
+            "updates": 0,
+            "candidates_tested": 0,
+            "capsule_pairs": 0,
+            "free_tests": 0,
+            "links": 0,
+            "seconds": 0.0,
+        }
+
+    # ------------------------------------------------------------------ queries
+
+    @property
+    def nx_graph(self) -> nx.Graph:
+        """The live networkx graph (do not modify; `graph` gives a copy)."""
+        return self._g
+
+    def graph(self) -> nx.Graph:
+        """A copy of the link graph: nodes as described above, ``weight`` = segment length.
+
+        Node attribute ``pos`` holds each node's ``(x, y)``. Reflects the last `update`.
+        """
+        self.verify_all()
+        g = self._g.copy()
+        nx.set_node_attributes(g, {u: self._pos[u] for u in g.nodes}, "pos")
+        return g
+
+    def raw_position(self, node: int) -> tuple[float, float]:
+        """A live cut node's point as the memory computes it (other nodes: `position`)."""
+        cut = self._cuts.get(node)
+        return cut.raw if cut is not None else self.position(node)
+
+    def position(self, node: int) -> tuple[float, float]:
+        """``(x, y)`` of a node of the graph (a vertex, a live cut node or a trail node).
+
+        For a cut node, the planner's point (`cut_point`).
+        """
+        if node in self._pos:
+            return self._pos[node]
+        if 0 <= node < self._n:
+            x, y = self.terrain.vertices[node]
+            return (float(x), float(y))
+        raise KeyError(f"no node {node} in the link graph")
+
+    def has_link(self, a: int, b: int) -> bool:
+        """Whether a link exists (as of the last `update`)."""
+        return self._g.has_edge(a, b)
+
+    def links(self, node: int) -> dict[int, float]:
+        """The nodes linked to ``node`` and the lengths (as of the last `update`)."""
+        if node not in self._g:
+            return {}
+        return {v: float(d["weight"]) for v, d in self._g[node].items()}
+
+    @property
+    def n_pending(self) -> int:
+        """Candidates in state possible-2 (waiting for test (b))."""
+        return len(self._slot)
+
+    def state(self, a: int, b: int) -> LinkState:
+        """The state of the candidate link between two nodes (as of the last `update`)."""
+        if a == b:
+            return LinkState.IMPOSSIBLE
+        if self._g.has_edge(a, b):
+            return LinkState.EXISTS
+        i, j = (a, b) if a < b else (b, a)
+        if i < 0 or (i >= self._n and j >= self._n):
+            return LinkState.IMPOSSIBLE  # trail nodes link only along spines; cut-cut never
+        if (i, j) in self._slot:
+            return LinkState.POSSIBLE_2
+        vis = self._vis
+        if vis is None:
+            return LinkState.IMPOSSIBLE
+        if j < self._n:  # two vertex nodes
+            if not vis.visible(i, j) or (i, j) in self._failed:
+                return LinkState.IMPOSSIBLE
+            if i in self._vertices and j in self._vertices:
+                return LinkState.POSSIBLE_2  # both seen: only test (b) left (not asked yet)
+            return LinkState.POSSIBLE_1
+        cut = self._cuts.get(j)
+        if cut is None or i not in cut.column or i in cut.failed:
+            return LinkState.IMPOSSIBLE
+        return LinkState.POSSIBLE_2 if i in self._vertices else LinkState.POSSIBLE_1
+
+    # ------------------------------------------------------------------ update
+
+    def update(self) -> bool:
+        """Bring the links up to date with the memory (new nodes, vanished cut nodes, capsules).
+
+        Cheap when nothing changed since the last call (one tuple comparison).
+
+        Returns:
+            Whether anything was looked at (the memory or its capsules had changed).
+        """
+        mem = self.memory
+        caps = mem.capsules
+        oc = mem.open_capsule
+        seen_key = (mem.version, len(caps), None if oc is None else tuple(oc.tolist()))
+        if seen_key == self._seen_key:
+            return False
+        clock = time.perf_counter()
+        self._seen_key = seen_key
+        self.stats["updates"] += 1
+        if self._n:
+            self._sync_vertices()
+            self._sync_cuts()
+            self._sync_full()
+        self._sync_trail(caps)
+        self._test_pending(caps, oc)
+        self.stats["seconds"] += time.perf_counter() - clock
+        return True
+
+    # ---- nodes
+
+    def _sync_vertices(self) -> None:
+        vn = self.memory.vertex_nodes()
+        if len(vn) == len(self._vertices):
+            return
+        vis = self._vis
+        assert vis is not None
+        verts = self.terrain.vertices
+        for v in vn.tolist():
+            if v in self._vertices:
+                continue
+            self._vertices.add(v)
+            p = (float(verts[v, 0]), float(verts[v, 1]))
+            self._pos[v] = p
+            self._vertex_at[p] = v
+            trail = self._trail_at.get(p)
+            if trail is not None:  # the explorer stood here before it saw the vertex
+                self._add_link(trail, v, 0.0)
+            for u in vis.neighbours(v).tolist():
+                if u in self._vertices:
+                    self._add_candidate(u, v)
+            for c, cut in self._cuts.items():
+                if v in cut.column:
+                    self._add_candidate(v, c)
+
+    def _sync_cuts(self) -> None:
+        mem = self.memory
+        live = set(mem.cut_node_ids().tolist())
+        for c in [c for c in self._cuts if c not in live]:
+            self._drop_cut(c)
+        vis = self._vis
+        assert vis is not None
+        for c in live:
+            cut = self._cuts.get(c)
+            rec = mem.cut_node(c)
+            if cut is None:
+                verts, states = vis.edge_column(rec.edge)
+                raw = (float(rec.position[0]), float(rec.position[1]))
+                p = cut_point(self.terrain, rec.edge, raw)
+                column = dict(zip(verts.tolist(), states.tolist(), strict=True))
+                cut = _Cut(rec.edge, p, raw, column)
+                self._cuts[c] = cut
+                self._pos[c] = p
+                self._of_cut[c] = set()
+                self._g.add_node(c)
+                for v in cut.column:
+                    if v in self._vertices:
+                        self._add_candidate(v, c)
+            # Chain link: the other end of its stretch, when that end is a vertex node. The link
+            # of a surviving cut node may change (stretches joined); an old chain link stays
+            # valid (free along the edge, and the explored area only grows).
+            link = rec.link
+            if (
+                0 <= link < self._n
+                and link in self._vertices
+                and link not in cut.failed
+                and not self._g.has_edge(c, link)
+            ):
+                self.stats["free_tests"] += 1
+                if self.terrain.is_free(cut.position, self._pos[link]):
+                    self._add_link(c, link, math.dist(cut.position, self._pos[link]))
+                else:  # only on terrains whose obstacles overlap (an edge inside another)
+                    cut.failed.add(link)
+                    self._free_slot((link, c))
+
+    def _sync_full(self) -> None:
+        fe = self.memory.fully_explored_edges()
+        if len(fe) == len(self._full):
+            return
+        edges = self.terrain.edges
+        for e in fe.tolist():
+            if e in self._full:
+                continue
+            a, b = int(edges[e, 0]), int(edges[e, 1])
+            if a not in self._vertices or b not in self._vertices:
+                continue  # picked up once both vertex nodes are registered
+            self._full.add(e)
+            self.stats["free_tests"] += 1
+            if self.terrain.is_free(self._pos[a], self._pos[b]):
+                self._add_link(a, b, math.dist(self._pos[a], self._pos[b]))
+            else:  # only on terrains whose obstacles overlap (an edge inside another)
+                self._failed.add((min(a, b), max(a, b)))
+                self._free_slot((min(a, b), max(a, b)))
+
+    def _drop_cut(self, c: int) -> None:
+        for key in self._of_cut.pop(c, set()):
+            self._free_slot(key)
+        if c in self._g:
+            self._g.remove_node(c)
+        self._cuts.pop(c, None)
+        self._pos.pop(c, None)
+
+    def _trail_node(self, p: tuple[float, float]) -> int:
+        v = self._vertex_at.get(p)
+        if v is not None:
+            return v
+        t = self._trail_at.get(p)
+        if t is None:
+            t = self._next_trail
+            self._next_trail -= 1
+            self._trail_at[p] = t
+            self._pos[t] = p
+            self._g.add_node(t)
+        return t
+
+    def _sync_trail(self, caps: np.ndarray) -> None:
+        if self._trail_caps >= len(caps):
+            return
+        for row in caps[self._trail_caps :].tolist():
+            a, b = (row[0], row[1]), (row[2], row[3])
+            ia, ib = self._trail_node(a), self._trail_node(b)
+            if ia == ib or self._g.has_edge(ia, ib):
+                continue
+            # Walked, so free up to rounding: checked when a path uses it (`verify_path`).
+            self._add_link(ia, ib, math.dist(a, b))
+            self._unverified.add((ia, ib) if ia < ib else (ib, ia))
+        self._trail_caps = len(caps)
+
+    def verify_path(self, nodes: list[Any]) -> bool:
+        """Check the trail links a path uses (test (a), once each); drop those that fail.
+
+        Returns:
+            Whether every link of the path is verified (False: some were dropped; plan again).
+        """
+        ok = True
+        for u, w in itertools.pairwise(nodes):
+            key = (u, w) if u < w else (w, u)
+            if key not in self._unverified:
+                continue
+            self._unverified.discard(key)
+            self.stats["free_tests"] += 1
+            if not self.terrain.is_free(self._pos[u], self._pos[w]):
+                self.drop_link(u, w)
+                ok = False
+        return ok
+
+    def verify_all(self) -> None:
+        """Check every trail link not checked yet."""
+        for u, w in list(self._unverified):
+            self.verify_path([u, w])
+
+    @property
+    def trail_nodes(self) -> list[int]:
+        """The trail node ids (spine ends that are not vertex nodes)."""
+        return list(self._trail_at.values())
+
+    # ---- candidates
+
+    def drop_link(self, a: int, b: int) -> None:
+        """Remove a link that proved not walkable (never re-added)."""
+        if self._g.has_edge(a, b):
+            self._g.remove_edge(a, b)
+        i, j = (a, b) if a < b else (b, a)
+        if j >= self._n and j in self._cuts:
+            self._cuts[j].failed.add(i)
+        else:
+            self._failed.add((i, j))
+        self._free_slot((i, j))
+
+    def _add_link(self, a: int, b: int, length: float) -> None:
+        key = (a, b) if a < b else (b, a)
+        if key in self._slot:
+            self._free_slot(key)
+        if not self._g.has_edge(a, b):
+            self._g.add_edge(a, b, weight=float(length))
+            self.stats["links"] += 1
+
+    def _add_candidate(self, i: int, j: int) -> None:
+        key = (i, j) if i < j else (j, i)
+        if key in self._slot or key in self._failed or self._g.has_edge(*key):
+            return
+        if key[1] >= self._n and key[0] in self._cuts[key[1]].failed:
+            return
+        if self._free_slots:
+            s = self._free_slots.pop()
+        else:
+            s = len(self._keys)
+            if s >= len(self._tested):
+                cap = 2 * len(self._tested)
+                seg = np.zeros((cap, 4))
+                seg[: len(self._seg)] = self._seg
+                tested = np.full(cap, -1, dtype=np.int64)
+                tested[: len(self._tested)] = self._tested
+                self._seg, self._tested = seg, tested
+            self._keys.append(None)
+            self._cov.append(())
+        pi, pj = self._pos[key[0]], self._pos[key[1]]
+        self._seg[s] = (pi[0], pi[1], pj[0], pj[1])
+        self._tested[s] = 0
+        self._keys[s] = key
+        self._cov[s] = ()
+        self._slot[key] = s
+        if key[1] >= self._n:
+            self._of_cut[key[1]].add(key)
+
+    def _free_slot(self, key: tuple[int, int]) -> None:
+        s = self._slot.pop(key, None)
+        if s is None:
+            return
+        self._keys[s] = None
+        self._cov[s] = ()
+        self._tested[s] = -1
+        self._free_slots.append(s)
+        if key[1] >= self._n:
+            of = self._of_cut.get(key[1])
+            if of is not None:
+                of.discard(key)
+
+    def _test_pending(self, caps: np.ndarray, oc: np.ndarray | None) -> None:
+        """Test (b) of the pending candidates against the capsules they have not met yet."""
+        if not self._slot:
+            return
+        slots = np.fromiter(self._slot.values(), dtype=np.int64, count=len(self._slot))
+        tested = self._tested[slots]
+        done: list[int] = []
+        n_caps = len(caps)
+        for t0 in np.unique(tested).tolist():
+            rows = slots[tested == t0]
+            if t0 < n_caps:
+                done.extend(self._cover_rows(rows, caps[t0:], store=True))
+        self._tested[slots] = n_caps
+        if oc is not None:
+            rest = np.array([s for s in slots.tolist() if self._keys[s] is not None], np.int64)
+            done.extend(self._cover_rows(rest, oc.reshape(1, 5), store=False))
+        if done:
+            self._promote(sorted(set(done)))
+
+    def _cover_rows(self, rows: np.ndarray, caps: np.ndarray, *, store: bool) -> list[int]:
+        """Cover candidate slots ``rows`` with ``caps``; returns the slots now wholly covered."""
+        if rows.size == 0 or len(caps) == 0:
+            return []
+        seg = self._seg[rows]
+        self.stats["candidates_tested"] += len(rows)
+        prior = [self._cov[s] for s in rows.tolist()]
+        si, _ = _box_pairs(seg, caps)
+        self.stats["capsule_pairs"] += len(si)
+        if si.size == 0:
+            return []
+        hit = np.unique(si)
+        covered, stretches = coverage_of_segments(seg[hit], caps, [prior[i] for i in hit])
+        out = []
+        for k, s in enumerate(rows[hit].tolist()):
+            if covered[k]:
+                out.append(s)
+            elif store:
+                self._cov[s] = stretches[k]
+        return out
+
+    def _promote(self, slots: list[int]) -> None:
+        """Covered candidates become links; cut-node pairs first pass test (a)."""
+        keys = [self._keys[s] for s in slots]
+        cut_keys = [k for k in keys if k is not None and k[1] >= self._n]
+        free: dict[tuple[int, int], bool] = {}
+        if cut_keys:
+            a = np.array([self._pos[k[0]] for k in cut_keys])
+            b = np.array([self._pos[k[1]] for k in cut_keys])
+            self.stats["free_tests"] += len(cut_keys)
+            ok = self.terrain.segments_free(a, b) if len(cut_keys) > 1 else None
+            for n_, k in enumerate(cut_keys):
+                free[k] = bool(ok[n_]) if ok is not None else self.terrain.is_free(a[0], b[0])
+        for k in keys:
+            if k is None:
+                continue
+            if k[1] >= self._n and not free[k]:
+                self._cuts[k[1]].failed.add(k[0])
+                self._free_slot(k)
+                continue
+            self._add_link(k[0], k[1], math.dist(self._pos[k[0]], self._pos[k[1]]))
+
+    # ------------------------------------------------------------------ temporary end nodes
+
+    def end_links(
+        self,
+        point: Any,
+        *,
+        near: float = 0.0,
+        extra: dict[int, float] | None = None,
+    ) -> dict[int, float]:
+        """Links of a temporary node at ``point``: every node passing both tests from it.
+
+        The paper's start node (ENOD): linked to every memory node for which the segment from the
+        point is free (test (a), `Terrain.segments_free`) and wholly explored (test (b)). Trail
+        nodes are candidates too when within ``near`` of the point (the disc around a spine end is
+        explored). Vertex nodes are first pruned with the exact local wedge test (a segment
+        leaving a vertex into its obstacle's interior angle is not free). Call `update` first.
+
+        Args:
+            point: ``(x, y)`` of the temporary node.
+            near: Trail nodes within this distance are candidates.
+            extra: Links to add as they are (e.g. the open leg to the last turning point).
+
+        Returns:
+            ``{node: length}``.
+        """
+        p = (float(point[0]), float(point[1]))
+        out: dict[int, float] = dict(extra or {})
+        verts = [v for v in self._vertices]
+        cand: list[int] = []
+        if verts:
+            va = np.array(verts, dtype=np.int64)
+            vp = self.terrain.vertices[va]
+            d = np.array(p) - vp
+            moved = (d[:, 0] != 0.0) | (d[:, 1] != 0.0)
+            ok = ~enters_interior(self.terrain, va, d) | ~moved
+            cand.extend(va[ok].tolist())
+        cand.extend(self._cuts)
+        if near > 0.0:
+            for t, q in ((t, self._pos[t]) for t in self._trail_at.values()):
+                if math.dist(p, q) <= near:
+                    cand.append(t)
+        cand = [c for c in cand if c not in out]
+        if not cand:
+            return out
+        seg = np.array([(p[0], p[1], *self._pos[c]) for c in cand])
+        mem = self.memory
+        caps = mem.all_capsules()
+        covered, _ = coverage_of_segments(seg, caps)
+        idx = np.flatnonzero(covered)
+        if idx.size == 0:
+            return out
+        a = np.broadcast_to(np.array(p), (idx.size, 2))
+        b = seg[idx, 2:4]
+        self.stats["free_tests"] += idx.size
+        free = self.terrain.segments_free(a, b)
+        for k, f in zip(idx.tolist(), free.tolist(), strict=True):
+            if f:
+                c = cand[k]
+                out[c] = math.dist(p, self._pos[c])
+        return out
+
+    # ------------------------------------------------------------------ sizes
+
+    def nbytes(self) -> int:
+        """An estimate of the bytes held (arrays, dicts, the networkx graph)."""
+        total = self._seg.nbytes + self._tested.nbytes
+        total += 100 * (len(self._slot) + len(self._pos) + len(self._cuts))
+        total += 200 * self._g.number_of_edges() + 150 * self._g.number_of_nodes()
+        for c in self._cuts.values():
+            total += 60 * len(c.column)
+        return int(total)

@@ -1,0 +1,1047 @@
+"""The path manager (the paper's MP, section 5) and the known-obstacle crossing test it uses.
+
+The path manager is *inactive* while the goal is in straight sight through known terrain (the
+segment from the explorer to the goal crosses no known obstacle part), and *active* otherwise.
+It plans when it becomes active and again when its path is no longer usable; planning starts by
+updating the links (`LinkGraph.update`).
+
+Planning (paper, "Generisanje nove putanje")
+===========================================
+
+Dijkstra (networkx ``bidirectional_dijkstra``) on the link graph with two temporary nodes:
+
+- the **start node** (ENOD) at the explorer's position, made anew at every plan, linked to every
+  node that passes both link tests from there (`LinkGraph.end_links`);
+- the **goal node** (KNOD), kept while the goal stays: a memory node links to it when it is
+  tangent w.r.t. the goal and the segment to the goal crosses no *known* obstacle part. A chain
+  end needs not be tangent (`TerrainMemory.is_tangent`): the explorer is an optimist and hopes for
+  a straight way past the end of what it has seen. **(decided)** For a cut node that optimism also
+  covers its own stretch: the segment from a cut node leaving into its edge's obstacle side
+  "crosses" the true edge right there (`TerrainMemory.crosses_known` counts it), but the explorer
+  only knows the edge up to the cut node, so that contact is ignored for goal links. The goal
+  node's verdicts that can never change are cached (a vertex node with both links that is not
+  tangent w.r.t. the goal; a segment that crosses a known part, since known parts only grow).
+
+The plan is ``start, n1, ..., nk, goal``; the explorer heads for the first node not yet reached.
+The **next-to-last node** ``nk`` is remembered, since the stretch from it to the goal is only
+assumed, and checked after every memory update that changed something:
+
+- a vertex node that is no longer tangent w.r.t. the goal (it was a chain end and now has two
+  links, and the obstacle runs on towards the goal) → plan again;
+- a cut node that no longer exists → **edge following** (figure 16): its edge, position and
+  direction of growth were remembered; the live cut node on that edge, in that direction from that
+  position, nearest to it, becomes the next-to-last node, with no new plan, and the explorer
+  steers towards it (provided the segment there is free: it lies inside the view circle, so that
+  is both link tests). When the stretch reached the edge's end vertex instead (the edge is fully
+  explored), that vertex node is the successor (the paper's node 9 of figure 16) and is checked
+  as above. No successor → plan again.
+
+Any other node of the path that vanishes (a cut node) makes the path unusable, and so does a path
+used up (the explorer stands on ``nk`` and the goal is still not in straight sight).
+
+Replan policies (``replan``)
+============================
+
+``"lazy"`` (the paper's "fast", for games)
+    Plans only when the path manager becomes active and when the path is unusable: the checks
+    above (``not_tangent``, ``cut_vanished``, ``node_vanished``), the path used up
+    (``used_up``), or a step towards the path's current point that is not free (``blocked``).
+``"eager"`` (the paper's "as often as possible", for simulation; the default)
+    As lazy, and also: (1) ``new_structure``: after a memory update that learnt new *structure*
+    while following a path, i.e. the number of memory nodes, of fully or of partly explored edges
+    changed (a cut node replaced by its successor, as in edge following or a view circle sliding
+    along an edge, changes none of these); (2) ``edge_too_long``: after ``edge_follow_limit``
+    successors on one edge (the explorer sets ``max(16, 8 R / speed)``). **(decided)** Such a plan
+    replaces the current one only when it is shorter than 0.9 times what is left of the current
+    one (hysteresis; `PathManager.kept` counts the others): optimistic lengths of two chain ends
+    can cross over as the explorer pushes one of them, and switching at every crossing makes it
+    swing between them.
+
+Resuming. When the path manager is re-activated for the same goal while its last plan is still
+usable (the explorer went straight for a while, e.g. past the end of a stretch, and is blocked
+again), it resumes that plan instead of planning anew: the current waypoint is the plan's first
+node not reached, provided the segment there crosses no known part.
+
+Goal inside an obstacle, or behind what the explorer knows (figure 15)
+=====================================================================
+
+If no memory node can link to the goal node (or none of those that can is reachable), take the
+known obstacle part closest to the goal that the segment from the goal to the explorer crosses,
+and link both ends of that part's node chain to the goal. The explorer walks towards one end,
+*pushing* it forward (discovering the boundary beyond), until the chain closes into a whole
+obstacle ring. **(decided)** The end chosen first is kept for as long as the chain stays open
+(re-plans link only that end while it is reachable), so the explorer walks round the obstacle
+once and never swings between the two ends. Standing on the pushed end when it is a vertex, the
+explorer cannot see the vertex's edge beyond (every sight line from a vertex grazes its edges),
+so the manager asks it to step on a little round the corner (`ROUND_CORNER`); an end that still
+does not move is dropped and the other end is used. When the chain is a closed ring: if the goal
+lies strictly inside it, the goal is **unreachable** (`UNREACHABLE`); otherwise the ring is only
+in the way (it is fully known now) and the next crossing part is used. When nothing is left, the
+plan fails (`NO_ROUTE`); the explorer then searches (`colony.explorer.explorer`).
+
+In practice the normal goal links already do most of this: a cut node at a chain end links to the
+goal by optimism, so the explorer heads for it and edge following pushes the chain round the
+obstacle; when it closes, no node links any more and the rule above finds the closed ring.
+
+Bound: walking round an obstacle of perimeter ``L`` while pushing a chain end takes about
+``(L + 2 pi R) / speed`` steps (the explorer stays within the view radius ``R`` of the boundary),
+plus the way to the obstacle; the tests check ``4 (L + d) / speed + 100`` steps, ``d`` the
+distance from the start to the obstacle.
+
+Dijkstra: networkx on the link graph (measured on the benchmark's final link graphs, a few dozen
+to a few hundred nodes: ``bidirectional_dijkstra`` 0.04 ms per query against 0.2 ms for scipy's
+``csgraph.dijkstra`` with the CSR built per query, as the graph changes between plans).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+import weakref
+from collections import Counter
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import networkx as nx
+import numpy as np
+
+from colony.explorer.links import cut_point
+from colony.explorer.memory import EdgeState
+from colony.geometry.pip import points_in_ring
+from colony.geometry.primitives import orient2d_scalar
+from colony.geometry.raster import supercover_cells
+from colony.terrain.grid import TileType
+from colony.terrain.tangent import tangent_mask
+
+if TYPE_CHECKING:
+    from colony.explorer.links import LinkGraph
+    from colony.explorer.memory import TerrainMemory
+    from colony.terrain.terrain import Terrain
+
+__all__ = [
+    "NO_ROUTE",
+    "REPLAN_POLICIES",
+    "ROUND_CORNER",
+    "UNREACHABLE",
+    "KnownParts",
+    "PathManager",
+    "Plan",
+    "shortest_through",
+    "shortest_verified",
+]
+
+REPLAN_POLICIES = ("eager", "lazy")
+
+START = "start"
+GOAL = "goal"
+
+
+class _Verdict(str):
+    """A named result of `PathManager.target` that is not a point."""
+
+
+NO_ROUTE = _Verdict("no_route")
+"""`PathManager.target`: no plan could be made (the explorer has to search)."""
+
+UNREACHABLE = _Verdict("unreachable")
+"""`PathManager.target`: the goal lies inside a fully known obstacle ring (figure 15)."""
+
+ROUND_CORNER = _Verdict("round_corner")
+"""`PathManager.target`: standing on the pushed chain end, a vertex, which cannot grow from here
+(every sight line from a vertex grazes its own edges): step on a little round the corner, then
+ask again (`PathManager.corner_failed` if that is not possible)."""
+
+# Replan reasons that do not mean the path is unusable (eager mode), and how much shorter their
+# new plan must be to replace the current one.
+_OPTIONAL = frozenset({"new_structure", "edge_too_long"})
+_SWITCH = 0.9
+
+_UNEXPLORED = int(EdgeState.UNEXPLORED)
+_FULLY = int(EdgeState.FULLY)
+_CROSSED = int(TileType.CROSSED)
+
+
+# ====================================================================== known parts
+
+
+@dataclass(frozen=True, eq=False)
+class _Tables:
+    """Terrain tables as Python lists (shared by every explorer of a terrain)."""
+
+    offsets: list[int]
+    tile_edges: list[int]
+    tile_type: list[int]
+    ncols: int
+    vx: list[float]
+    vy: list[float]
+    nxt: list[int]
+    prv: list[int]
+    convex: list[bool]
+    poly: list[int]
+
+
+_TABLES: weakref.WeakKeyDictionary[Any, _Tables] = weakref.WeakKeyDictionary()
+
+
+def _tables(terrain: Terrain) -> _Tables:
+    grid = terrain.grid
+    tables = _TABLES.get(grid)
+    if tables is None:
+        tables = _Tables(
+            offsets=grid.tile_offsets.tolist(),
+            tile_edges=grid.tile_edges.tolist(),
+            tile_type=grid.tile_type.tolist(),
+            ncols=grid.ncols,
+            vx=terrain.vertices[:, 0].tolist(),
+            vy=terrain.vertices[:, 1].tolist(),
+            nxt=terrain.vertex_next.tolist(),
+            prv=terrain.vertex_prev.tolist(),
+            convex=grid.vertex_convex.tolist(),
+            poly=terrain.vertex_polygon.tolist(),
+        )
+        _TABLES[grid] = tables
+    return tables
+
+
+# A known stretch: its end points P and Q, the vertex at each end (-1 for a cut-node end), its
+# parameters lo and hi on its edge, and the edge's start point, direction and length. The obstacle
+# lies on its left (rings are counter-clockwise).
+Stretch = tuple[
+    float, float, float, float, int, int, float, float, float, float, float, float, float
+]
+
+_EPS_REL = 1e-9
+"""The dead band of the known-part tests, relative to the terrain's size (as the memory's)."""
+
+
+class KnownParts:
+    """Fast "does a segment cross a known obstacle part" tests over the grid, in pure Python.
+
+    The semantics are those of `TerrainMemory.crosses_known` (its docstring lists the rules,
+    with "on" meaning within ``1e-9`` of the terrain's size, since cut nodes are computed points a
+    hair off their edge's line; tests compare the two), computed from the memory's own stretch
+    end points, plus what the planner needs besides: which part blocks (`blocker`, so that the
+    next step's test can start with it, `still_blocks`), and the goal-link optimism at a cut node
+    (``skip``). Candidate edges come from the grid tiles the segment touches (the paper's MBP),
+    so a test costs the tiles of the segment, not the memory's size. Stretches are read from the
+    memory on demand and cached until the memory's ``version`` changes.
+
+    Args:
+        memory: The explorer's memory.
+    """
+
+    def __init__(self, memory: TerrainMemory) -> None:
+        self.memory = memory
+        self.terrain = memory.terrain
+        self._t = _tables(self.terrain)
+        self._lattice = self.terrain.grid.lattice
+        self._eps = _EPS_REL * max(1.0, self.terrain.width, self.terrain.height)
+        self._version = -1
+        self._cache: dict[int, tuple[Stretch, ...]] = {}
+        self.tests = 0
+
+    def stretches(self, e: int) -> tuple[Stretch, ...]:
+        """The known stretches of edge ``e`` (empty if unexplored)."""
+        mem = self.memory
+        if mem.version != self._version:
+            self._cache.clear()
+            self._version = mem.version
+        got = self._cache.get(e)
+        if got is not None:
+            return got
+        state = int(mem.edge_state(e))
+        if state == _UNEXPLORED:
+            self._cache[e] = ()
+            return ()
+        t = self._t
+        ax, ay = t.vx[e], t.vy[e]
+        b = t.nxt[e]
+        bx, by = t.vx[b], t.vy[b]
+        dx, dy = bx - ax, by - ay
+        len_e = math.hypot(dx, dy)
+        if len_e == 0.0:
+            self._cache[e] = ()
+            return ()
+        pairs = [(0.0, 1.0)] if state == _FULLY else mem.stretches(e).tolist()
+        out = []
+        for lo, hi in pairs:
+            # The same arithmetic as the memory (s0 + t (s1 - s0)), so the same points.
+            p = (ax, ay, e) if lo == 0.0 else (ax + lo * dx, ay + lo * dy, -1)
+            q = (bx, by, b) if hi == 1.0 else (ax + hi * dx, ay + hi * dy, -1)
+            out.append((p[0], p[1], q[0], q[1], p[2], q[2], lo, hi, ax, ay, dx, dy, len_e))
+        got = tuple(out)
+        self._cache[e] = got
+        return got
+
+    def _edges_along(self, ax: float, ay: float, bx: float, by: float) -> set[int]:
+        t = self._t
+        offsets, tile_edges, kinds, ncols = t.offsets, t.tile_edges, t.tile_type, t.ncols
+        out: set[int] = set()
+        for col, row in supercover_cells(ax, ay, bx, by, self._lattice):
+            tile = row * ncols + col
+            if kinds[tile] == _CROSSED:
+                out.update(tile_edges[offsets[tile] : offsets[tile + 1]])
+        return out
+
+    def blocker(
+        self, a: Any, b: Any, *, skip: tuple[float, float] | None = None
+    ) -> tuple[str, int] | None:
+        """The known part that segment a-b crosses (`TerrainMemory.crosses_known`), or None.
+
+        Args:
+            a: ``(x, y)`` start.
+            b: ``(x, y)`` end.
+            skip: A cut node's (memory) point: a stretch ending exactly there is ignored (the
+                goal-link optimism at a chain end, see the module docstring).
+
+        Returns:
+            ``("e", edge)`` (a stretch of that edge blocks) or ``("v", vertex)``, or None.
+        """
+        ax, ay, bx, by = float(a[0]), float(a[1]), float(b[0]), float(b[1])
+        if ax == bx and ay == by:
+            return None
+        self.tests += 1
+        hits: list[int] = []
+        for e in self._edges_along(ax, ay, bx, by):
+            if self._edge_blocks(e, ax, ay, bx, by, hits, skip):
+                return ("e", e)
+        for v in hits:
+            if self._enters_at_vertex(v, ax, ay, bx, by):
+                return ("v", v)
+        return None
+
+    def crosses(self, a: Any, b: Any, *, skip: tuple[float, float] | None = None) -> bool:
+        """Whether segment a-b crosses a known obstacle part (see `blocker`)."""
+        return self.blocker(a, b, skip=skip) is not None
+
+    def still_blocks(self, part: tuple[str, int], a: Any, b: Any) -> bool:
+        """Whether a part found by `blocker` still blocks segment a-b (cheap: that part only).
+
+        False means "not decided by this part" (the segment may still cross another).
+        """
+        ax, ay, bx, by = float(a[0]), float(a[1]), float(b[0]), float(b[1])
+        if ax == bx and ay == by:
+            return False
+        kind, k = part
+        edges = [k] if kind == "e" else [k, self._t.prv[k]]
+        hits: list[int] = []
+        for e in edges:
+            if self._edge_blocks(e, ax, ay, bx, by, hits, None):
+                return True
+        return any(self._enters_at_vertex(v, ax, ay, bx, by) for v in hits)
+
+    def _edge_blocks(
+        self,
+        e: int,
+        ax: float,
+        ay: float,
+        bx: float,
+        by: float,
+        hits: list[int],
+        skip: tuple[float, float] | None,
+    ) -> bool:
+        """`TerrainMemory.crosses_known` for the stretches of one edge; vertex ends to ``hits``."""
+        eps = self._eps
+        abx, aby = bx - ax, by - ay
+        len_ab = math.hypot(abx, aby)
+        tol_ab = eps / len_ab
+        for s in self.stretches(e):
+            px, py, qx, qy, pv, qv, lo, hi, sx, sy, dx, dy, len_e = s
+            if skip is not None and (
+                (px == skip[0] and py == skip[1]) or (qx == skip[0] and qy == skip[1])
+            ):
+                continue
+            dp = (abx * (py - ay) - aby * (px - ax)) / len_ab
+            dq = (abx * (qy - ay) - aby * (qx - ax)) / len_ab
+            o_p = 1 if dp > eps else (-1 if dp < -eps else 0)
+            o_q = 1 if dq > eps else (-1 if dq < -eps else 0)
+            if o_p == o_q:
+                continue  # collinear (both 0), or both ends on one side: nothing can count
+            da = (dx * (ay - sy) - dy * (ax - sx)) / len_e
+            db = (dx * (by - sy) - dy * (bx - sx)) / len_e
+            o_a = 1 if da > eps else (-1 if da < -eps else 0)
+            o_b = 1 if db > eps else (-1 if db < -eps else 0)
+            if o_p * o_q < 0 and o_a * o_b < 0:
+                return True  # a proper crossing
+            tol_e = eps / len_e
+            if o_a == 0 and o_b > 0:
+                ta = ((ax - sx) * dx + (ay - sy) * dy) / (len_e * len_e)
+                if lo + tol_e < ta < hi - tol_e:
+                    return True  # from inside the stretch into the obstacle
+            if o_b == 0 and o_a > 0:
+                tb = ((bx - sx) * dx + (by - sy) * dy) / (len_e * len_e)
+                if lo + tol_e < tb < hi - tol_e:
+                    return True
+            for ex, ey, o_e, vertex in ((px, py, o_p, pv), (qx, qy, o_q, qv)):
+                if o_e != 0:
+                    continue
+                u = ((ex - ax) * abx + (ey - ay) * aby) / (len_ab * len_ab)
+                if u < -tol_ab or u > 1.0 + tol_ab:
+                    continue
+                if vertex < 0:  # a cut-node end: the true edge runs on there
+                    if (math.hypot(ex - ax, ey - ay) > eps and o_a > 0) or (
+                        math.hypot(ex - bx, ey - by) > eps and o_b > 0
+                    ):
+                        return True
+                else:
+                    hits.append(vertex)
+        return False
+
+    def _enters_at_vertex(self, v: int, ax: float, ay: float, bx: float, by: float) -> bool:
+        """Whether a-b, through vertex v, leaves it into the interior angle (both edges known)."""
+        mem = self.memory
+        if mem.prev_link(v) is None or mem.next_link(v) is None:
+            return False
+        t, eps = self._t, self._eps
+        x, y = t.vx[v], t.vy[v]
+        n, p = t.nxt[v], t.prv[v]
+        ox, oy = t.vx[n] - x, t.vy[n] - y  # along the outgoing edge
+        ix, iy = x - t.vx[p], y - t.vy[p]  # along the incoming edge
+        lo, li = math.hypot(ox, oy), math.hypot(ix, iy)
+        convex = t.convex[v]
+        for tx, ty in ((ax, ay), (bx, by)):
+            if math.hypot(tx - x, ty - y) <= eps:
+                continue
+            left_out = (ox * (ty - y) - oy * (tx - x)) / lo > eps
+            left_in = (ix * (ty - y) - iy * (tx - x)) / li > eps
+            if (left_out and left_in) if convex else (left_out or left_in):
+                return True
+        return False
+
+
+# ====================================================================== Dijkstra
+
+
+def shortest_verified(
+    links: LinkGraph,
+    start_links: dict[int, float],
+    goal_links: dict[int, float],
+    direct: float | None = None,
+) -> tuple[float, list[Any]]:
+    """`shortest_through` on the link graph, until the path's trail links are all verified."""
+    for _ in range(64):
+        length, nodes = shortest_through(links.nx_graph, start_links, goal_links, direct)
+        if not nodes or links.verify_path(nodes[1:-1]):
+            return length, nodes
+    return math.inf, []  # pragma: no cover - a walked trail is almost always free
+
+
+def shortest_through(
+    graph: nx.Graph,
+    start_links: dict[int, float],
+    goal_links: dict[int, float],
+    direct: float | None = None,
+) -> tuple[float, list[Any]]:
+    """Dijkstra from a temporary start node to a temporary goal node through ``graph``.
+
+    The two temporary nodes (``"start"``, ``"goal"``) are added, the path is found with
+    ``networkx.bidirectional_dijkstra`` (weights ``weight``), and they are removed again.
+
+    Args:
+        graph: The link graph (modified only for the duration of the call).
+        start_links: ``{node: length}`` of the start node.
+        goal_links: ``{node: length}`` of the goal node.
+        direct: Length of a direct start-goal link, if there is one.
+
+    Returns:
+        ``(length, nodes)`` with ``nodes`` from ``"start"`` to ``"goal"``, or ``(inf, [])``.
+    """
+    if not (start_links or direct is not None) or not (goal_links or direct is not None):
+        return math.inf, []
+    graph.add_node(START)
+    graph.add_node(GOAL)
+    try:
+        for u, w in start_links.items():
+            graph.add_edge(START, u, weight=w)
+        for u, w in goal_links.items():
+            if u in graph:
+                graph.add_edge(u, GOAL, weight=w)
+        if direct is not None:
+            graph.add_edge(START, GOAL, weight=direct)
+        try:
+            length, nodes = nx.bidirectional_dijkstra(graph, START, GOAL, weight="weight")
+        except nx.NetworkXNoPath:
+            return math.inf, []
+        return float(length), list(nodes)
+    finally:
+        graph.remove_node(START)
+        graph.remove_node(GOAL)
+
+
+# ====================================================================== the path manager
+
+
+@dataclass
+class Plan:
+    """A plan: the nodes between the temporary start and goal nodes.
+
+    Attributes:
+        nodes: Node ids from the first to the next-to-last (memory or trail nodes).
+        points: Their positions.
+        length: Planned length from the start through the nodes to the goal.
+        pushing: For a figure-15 plan: ``(edge, t, side)`` of the chain being pushed (the
+            anchor point on a known stretch, and which end: ``0`` back, ``1`` front).
+        follows: Successors found on the current edge (edge following).
+        index: The first node not reached yet.
+    """
+
+    nodes: list[int]
+    points: list[tuple[float, float]]
+    length: float
+    pushing: tuple[int, float, int] | None = None
+    follows: int = 0
+    index: int = 0
+    edge: int = -1
+
+    @property
+    def last(self) -> int:
+        """The next-to-last node of the plan (the last memory node before the goal)."""
+        return self.nodes[-1]
+
+
+@dataclass
+class _Cutinfo:
+    edge: int
+    t: float
+    position: tuple[float, float]
+    direction: int
+
+
+@dataclass
+class PathManager:
+    """The paper's MP for one explorer (see the module docstring).
+
+    Args:
+        memory: The explorer's memory.
+        links: Its link graph.
+        known: Its known-part tests.
+        replan: ``"eager"`` or ``"lazy"`` (module docstring).
+        view_radius: The explorer's view radius (temporary nodes link to trail nodes this near).
+        edge_follow_limit: Eager mode: successors on one edge before a replan.
+
+    Attributes:
+        active: Whether the path manager drives the explorer.
+        plan: The current plan, or None.
+        plans: Number of Dijkstra plans made.
+        reasons: Why each plan was made (``activated``, ``not_tangent``, ``cut_vanished``,
+            ``node_vanished``, ``used_up``, ``blocked``, ``new_structure``, ``edge_too_long``).
+        follows: Successors taken in edge following (no plan), in total.
+        resumed: Re-activations that resumed the last plan.
+        kept: Optional plans (eager mode) that did not replace the current plan (hysteresis).
+        seconds: Time spent planning (links update included).
+    """
+
+    memory: TerrainMemory
+    links: LinkGraph
+    known: KnownParts
+    replan: str = "eager"
+    view_radius: float = 0.0
+    edge_follow_limit: int = 64
+    active: bool = False
+    plan: Plan | None = None
+    plans: int = 0
+    follows: int = 0
+    resumed: int = 0
+    kept: int = 0
+    seconds: float = 0.0
+    link_seconds: float = 0.0
+    reasons: Counter = field(default_factory=Counter)
+    goal: tuple[float, float] | None = None
+    _no_goal_link: set[int] = field(default_factory=set)
+    _cut: _Cutinfo | None = None
+    _checked_version: int = -1
+    _signature: tuple[int, ...] | None = None
+    _stuck: set[int] = field(default_factory=set)
+    _push_side: dict[tuple[int, ...], int] = field(default_factory=dict)
+    _closed: set[int] = field(default_factory=set)
+    _bad_start: set[tuple[tuple[float, float], int]] = field(default_factory=set)
+    _cornered: set[int] = field(default_factory=set)
+    _tangency: dict[int, bool] = field(default_factory=dict)
+    _reached_at: tuple[float, float] | None = None
+
+    def __post_init__(self) -> None:
+        if self.replan not in REPLAN_POLICIES:
+            raise ValueError(f"replan: must be one of {REPLAN_POLICIES}, got {self.replan!r}")
+
+    # ------------------------------------------------------------------ goal
+
+    def set_goal(self, goal: Any) -> None:
+        """A new goal: a new goal node (its cached verdicts go), and the manager is inactive."""
+        g = (float(goal[0]), float(goal[1]))
+        if g != self.goal:
+            self.goal = g
+            self._no_goal_link = set()
+            self._stuck = set()
+            self._push_side = {}
+            self._closed = set()
+            self._bad_start = set()
+            self._cornered = set()
+            self._tangency = {}
+        self.active = False
+        self.plan = None
+        self._cut = None
+
+    def deactivate(self) -> None:
+        """The goal is in straight sight: the manager stops driving (its plan is kept)."""
+        self.active = False
+
+    # ------------------------------------------------------------------ the step's question
+
+    def target(self, position: Any) -> tuple[float, float] | _Verdict:
+        """The point to head for now (paper's step 4), planning when needed.
+
+        Call after the memory update of this step, when the goal is not in straight sight.
+
+        Returns:
+            A point, or `NO_ROUTE` / `UNREACHABLE`.
+        """
+        p = (float(position[0]), float(position[1]))
+        reason: str | None = None
+        if not self.active:
+            self.active = True
+            if self.plan is None or not self._resumable(p):
+                reason = "activated"
+            else:
+                self.resumed += 1
+        if reason is None and self.plan is None:
+            reason = "activated"
+        if reason is None:
+            reason = self._check(p)
+        if reason is not None:
+            got = self._make_plan(p, reason)
+            if isinstance(got, _Verdict):
+                return got
+        plan = self.plan
+        assert plan is not None
+        while plan.index < len(plan.nodes) and plan.points[plan.index] == p:
+            plan.index += 1
+        if plan.index >= len(plan.nodes):
+            # Used up: on the next-to-last node and the goal still not in straight sight.
+            if plan.pushing is not None and plan.nodes:
+                last = plan.last
+                if 0 <= last < self.memory.n_vertices and last not in self._cornered:
+                    self._cornered.add(last)
+                    return ROUND_CORNER
+                self._stuck.add(last)  # a chain end that did not move when reached
+            got = self._make_plan(p, "used_up")
+            if isinstance(got, _Verdict):
+                return got
+            plan = self.plan
+            assert plan is not None
+            while plan.index < len(plan.nodes) and plan.points[plan.index] == p:
+                plan.index += 1
+            if plan.index >= len(plan.nodes):
+                assert self.goal is not None
+                return self.goal  # the plan says: straight on from here
+        return plan.points[plan.index]
+
+    def blocked(self, position: Any) -> tuple[float, float] | _Verdict:
+        """The step towards the current point was not free: plan again from here."""
+        p = (float(position[0]), float(position[1]))
+        plan = self.plan
+        if plan is not None and plan.index < len(plan.nodes):
+            i = plan.index
+            node = plan.nodes[i]
+            if i > 0 and plan.points[i - 1] == p:
+                self.links.drop_link(plan.nodes[i - 1], node)  # a link that is not walkable
+            else:
+                self._bad_start.add((p, node))
+        elif plan is not None and plan.nodes:
+            self._no_goal_link.add(plan.last)
+        got = self._make_plan(p, "blocked")
+        if isinstance(got, _Verdict):
+            return got
+        assert self.plan is not None
+        plan = self.plan
+        while plan.index < len(plan.nodes) and plan.points[plan.index] == p:
+            plan.index += 1
+        if plan.index >= len(plan.nodes):
+            assert self.goal is not None
+            return self.goal
+        return plan.points[plan.index]
+
+    def corner_failed(self) -> None:
+        """No step round the corner was possible: the pushed chain end counts as stuck."""
+        if self.plan is not None and self.plan.nodes:
+            self._stuck.add(self.plan.last)
+
+    def forbid_at(self, p: tuple[float, float]) -> None:
+        """The straight way to the goal from ``p`` proved blocked: no goal link from there."""
+        v = self.links._vertex_at.get(p)
+        if v is not None:
+            self._no_goal_link.add(v)
+        plan = self.plan
+        if plan is not None and plan.nodes and plan.points[-1] == p:
+            self._no_goal_link.add(plan.last)
+
+    def forbid_goal_link(self, node: int) -> None:
+        """Never link ``node`` to the current goal again (its straight way proved blocked)."""
+        self._no_goal_link.add(node)
+
+    # ------------------------------------------------------------------ checks
+
+    def _structure(self) -> tuple[int, ...]:
+        """Counts that change with new structure, not when a cut node is replaced by a successor:
+        memory nodes (vertex and cut), fully and partly explored edges."""
+        mem = self.memory
+        return (mem.n_nodes, len(mem.fully_explored_edges()), len(mem.partly_explored_edges()))
+
+    def _resumable(self, p: tuple[float, float]) -> bool:
+        plan = self.plan
+        if plan is None or plan.index >= len(plan.nodes):
+            return False
+        if self._check(p) is not None:
+            return False
+        plan = self.plan
+        assert plan is not None
+        if plan.index >= len(plan.nodes):
+            return False
+        return not self.known.crosses(p, plan.points[plan.index])
+
+    def _check(self, p: tuple[float, float]) -> str | None:
+        """Checks after a memory update (paper: the next-to-last node): why to plan, or None."""
+        mem = self.memory
+        plan = self.plan
+        assert plan is not None and self.goal is not None
+        if mem.version == self._checked_version:
+            return None
+        self._checked_version = mem.version
+        structure = None
+        if self.replan == "eager":
+            structure = self._structure()
+        # Nodes of the path other than the next-to-last one must still exist.
+        for node in plan.nodes[plan.index : -1]:
+            if not mem.has_node(node) and node >= 0:
+                return "node_vanished"
+        last = plan.last
+        if last >= mem.n_vertices and not mem.has_node(last):
+            if not self._follow_edge(p):
+                return "cut_vanished"
+            last = plan.last
+            if plan.follows > self.edge_follow_limit and self.replan == "eager":
+                plan.follows = 0
+                return "edge_too_long"
+            if structure is not None:
+                self._signature = self._structure()  # the successor is not new structure
+                structure = self._signature
+        if plan.pushing is not None:
+            got = self._push_update(p)
+            if got is not None:
+                return got
+        elif 0 <= last < mem.n_vertices and not self._tangent(last):
+            return "not_tangent"
+        if structure is not None and structure != self._signature:
+            self._signature = structure
+            return "new_structure"
+        return None
+
+    def _tangent(self, v: int) -> bool:
+        """`TerrainMemory.is_tangent` of a vertex node w.r.t. the goal, cached once it has both
+        links (then the answer is the terrain's, and never changes)."""
+        got = self._tangency.get(v)
+        if got is not None:
+            return got
+        mem = self.memory
+        if mem.is_chain_end(v):
+            return True
+        assert self.goal is not None
+        got = bool(mem.is_tangent(v, self.goal))
+        self._tangency[v] = got
+        return got
+
+    def _follow_edge(self, p: tuple[float, float]) -> bool:
+        """Edge following (figure 16): the successor of the vanished next-to-last cut node."""
+        plan = self.plan
+        info = self._cut
+        assert plan is not None
+        if info is None:
+            return False
+        mem = self.memory
+        best = None
+        for c in mem.cut_nodes_on_edge(info.edge):
+            if c.direction != info.direction:
+                continue
+            ahead = (c.t - info.t) * info.direction
+            if ahead > 0 and (best is None or ahead < best[0]):
+                best = (ahead, c)
+        node: int | None = None
+        if best is not None:
+            c = best[1]
+            node = c.id
+            raw = (float(c.position[0]), float(c.position[1]))
+            point = cut_point(mem.terrain, info.edge, raw)
+            self._cut = _Cutinfo(info.edge, c.t, raw, info.direction)
+        else:
+            end = int(self.memory.terrain.edges[info.edge, 1 if info.direction > 0 else 0])
+            if mem.edge_state(info.edge) != EdgeState.FULLY or not mem.has_vertex_node(end):
+                return False
+            node = end
+            x, y = self.memory.terrain.vertices[end]
+            point = (float(x), float(y))
+            self._cut = None
+        if not self._reachable(p, point):
+            return False
+        plan.nodes[-1] = node
+        plan.points[-1] = point
+        plan.index = min(plan.index, len(plan.nodes) - 1)
+        plan.follows += 1
+        self.follows += 1
+        return True
+
+    def _reachable(self, p: tuple[float, float], q: tuple[float, float]) -> bool:
+        """Whether the explorer may steer straight from ``p`` to a new node ``q``.
+
+        A successor (edge following) or a pushed chain end was just seen from ``p``, so it lies
+        within the view radius: the segment is inside the view disc, hence explored, and both
+        link tests reduce to test (a). Beyond the view radius only the known parts are asked.
+        """
+        if math.dist(p, q) <= self.view_radius:
+            return bool(self.memory.terrain.is_free(p, q))
+        return not self.known.crosses(p, q)
+
+    # ------------------------------------------------------------------ planning
+
+    def _goal_links(self) -> dict[int, float]:
+        """Memory nodes linked to the goal node (tangent, and no known part crossed)."""
+        mem = self.memory
+        g = self.goal
+        assert g is not None
+        verts = [int(v) for v in mem.vertex_nodes().tolist() if v not in self._no_goal_link]
+        out: dict[int, float] = {}
+        two = [v for v in verts if not mem.is_chain_end(v)]
+        if two:
+            tangent = tangent_mask(
+                self.memory.terrain, np.broadcast_to(np.array(g), (len(two), 2)), np.array(two)
+            )
+            for v, ok in zip(two, tangent.tolist(), strict=True):
+                if not ok:
+                    self._no_goal_link.add(v)  # both links known: never tangent again
+        known = self.known
+        vx, vy = known._t.vx, known._t.vy
+        for v in verts:
+            if v in self._no_goal_link:
+                continue
+            if known.crosses((vx[v], vy[v]), g):
+                self._no_goal_link.add(v)  # known parts only grow
+            else:
+                out[v] = math.dist((vx[v], vy[v]), g)
+        for c in mem.cut_node_ids().tolist():
+            if c in self._no_goal_link:
+                continue
+            pos, raw = self._cut_points(c)
+            if known.crosses(pos, g, skip=raw):
+                self._no_goal_link.add(c)
+            else:
+                out[c] = math.dist(pos, g)
+        return out
+
+    def _cut_points(self, c: int) -> tuple[tuple[float, float], tuple[float, float]]:
+        """A live cut node's planner point (`cut_point`) and memory point."""
+        if c in self.links._cuts:
+            return self.links.position(c), self.links.raw_position(c)
+        rec = self.memory.cut_node(c)
+        raw = (float(rec.position[0]), float(rec.position[1]))
+        return cut_point(self.memory.terrain, rec.edge, raw), raw
+
+    def _node_point(self, node: int) -> tuple[float, float]:
+        """The planner's point of a live memory node."""
+        if node >= self.memory.n_vertices:
+            return self._cut_points(node)[0]
+        x, y = self.memory.terrain.vertices[node]
+        return (float(x), float(y))
+
+    def start_links(self, p: tuple[float, float]) -> dict[int, float]:
+        """Links of the start node at ``p`` (both tests), plus the open leg to the last turn."""
+        links = self.links
+        extra: dict[int, float] = {}
+        oc = self.memory.open_capsule
+        if oc is not None:
+            turn = (float(oc[0]), float(oc[1]))
+            node = links._trail_at.get(turn, links._vertex_at.get(turn))
+            if node is not None and turn != p and self.memory.terrain.is_free(p, turn):
+                extra[node] = math.dist(p, turn)
+        out = links.end_links(p, near=self.view_radius, extra=extra)
+        for q, node in self._bad_start:
+            if q == p:
+                out.pop(node, None)
+        return out
+
+    def _remaining(self, p: tuple[float, float]) -> float:
+        """Planned length left from ``p`` along the current plan to the goal."""
+        plan = self.plan
+        assert plan is not None and self.goal is not None
+        pts = [p, *plan.points[plan.index :], self.goal]
+        return sum(math.dist(a, b) for a, b in itertools.pairwise(pts))
+
+    def _make_plan(self, p: tuple[float, float], reason: str) -> Plan | _Verdict:
+        clock = time.perf_counter()
+        try:
+            old = self.plan if reason in _OPTIONAL else None
+            if old is not None and old.index < len(old.nodes):
+                before = self._remaining(p)
+                cut = self._cut
+                got = self._plan(p, reason)
+                # Hysteresis (decided): a plan made for a reason other than an unusable path
+                # replaces the current one only when clearly shorter; otherwise the explorer
+                # could swing between two chain ends whose optimistic lengths cross over.
+                if isinstance(got, _Verdict) or got.length > _SWITCH * before:
+                    self.plan, self._cut = old, cut
+                    self.kept += 1
+                    return old
+                return got
+            return self._plan(p, reason)
+        finally:
+            self.seconds += time.perf_counter() - clock
+
+    def _plan(self, p: tuple[float, float], reason: str) -> Plan | _Verdict:
+        mem = self.memory
+        g = self.goal
+        assert g is not None
+        clock = time.perf_counter()
+        self.links.update()
+        self.link_seconds += time.perf_counter() - clock
+        self.plans += 1
+        self.reasons[reason] += 1
+        self._checked_version = mem.version
+        if self.replan == "eager":
+            self._signature = self._structure()
+        start = self.start_links(p)
+        pushing: tuple[int, float, int] | None = None
+        goal_links = self._goal_links()
+        length, nodes = shortest_verified(self.links, start, goal_links)
+        if not nodes:
+            got = self._fig15(p, start)
+            if isinstance(got, _Verdict):
+                self.plan = None
+                return got
+            length, nodes, pushing = got
+        inner = [int(u) for u in nodes[1:-1]]
+        points = [self.links.position(u) for u in inner]
+        plan = Plan(inner, points, length, pushing)
+        if not inner:  # direct (cannot happen with a memory node in between, kept for safety)
+            self.plan = None
+            return NO_ROUTE
+        self.plan = plan
+        last = plan.last
+        if last >= mem.n_vertices and mem.has_node(last):
+            c = mem.cut_node(last)
+            self._cut = _Cutinfo(
+                c.edge, c.t, (float(c.position[0]), float(c.position[1])), c.direction
+            )
+        else:
+            self._cut = None
+        return plan
+
+    def _fig15(
+        self, p: tuple[float, float], start: dict[int, float]
+    ) -> tuple[float, list[Any], tuple[int, float, int]] | _Verdict:
+        """Figure 15: link the ends of the chain of the part nearest the goal on goal-explorer."""
+        g = self.goal
+        assert g is not None
+        for edge, t in self._crossings(g, p):
+            chain = self._chain_at(edge, t)
+            if chain is None:
+                continue
+            if chain.closed:
+                poly = int(self.memory.terrain.vertex_polygon[edge])
+                if poly in self._closed:
+                    continue
+                self._closed.add(poly)
+                ring = self.memory.terrain.vertices[
+                    self.memory.terrain.ring_start[poly] : self.memory.terrain.ring_start[poly + 1]
+                ]
+                if bool(points_in_ring(np.array([g]), ring)[0]):
+                    return UNREACHABLE
+                continue
+            ends = [n for n in (chain.nodes[0], chain.nodes[-1]) if n not in self._stuck]
+            key = (int(self.memory.terrain.vertex_polygon[edge]),)
+            side = self._push_side.get(key)
+            order = [0, 1] if side is None else [side, 1 - side]
+            tried: list[tuple[float, list[Any], int]] = []
+            for s in order:
+                end = chain.nodes[0] if s == 0 else chain.nodes[-1]
+                if end not in ends:
+                    continue
+                if end not in self.links.nx_graph:
+                    continue
+                pos = self.links.position(end)
+                length, nodes = shortest_verified(self.links, start, {end: math.dist(pos, g)})
+                if nodes:
+                    tried.append((length, nodes, s))
+                    if side is not None:
+                        break
+            if not tried:
+                continue
+            length, nodes, s = min(tried, key=lambda x: x[0])
+            self._push_side[key] = s
+            return length, nodes, (edge, t, s)
+        return NO_ROUTE
+
+    def _crossings(self, g: tuple[float, float], p: tuple[float, float]) -> list[tuple[int, float]]:
+        """Known stretches that segment g-p crosses: ``(edge, t on the edge)``, nearest g first."""
+        known = self.known
+        gx, gy, px, py = g[0], g[1], p[0], p[1]
+        dx, dy = px - gx, py - gy
+        out: list[tuple[float, int, float]] = []
+        for e in known._edges_along(gx, gy, px, py):
+            for s in known.stretches(e):
+                sx, sy, qx, qy = s[0], s[1], s[2], s[3]
+                o1 = orient2d_scalar(gx, gy, px, py, sx, sy)
+                o2 = orient2d_scalar(gx, gy, px, py, qx, qy)
+                o3 = orient2d_scalar(sx, sy, qx, qy, gx, gy)
+                o4 = orient2d_scalar(sx, sy, qx, qy, px, py)
+                if o1 * o2 > 0 or o3 * o4 > 0 or (o1 == 0 and o2 == 0):
+                    continue
+                ex, ey = qx - sx, qy - sy
+                den = dx * ey - dy * ex
+                if den == 0.0:
+                    continue
+                u = ((sx - gx) * ey - (sy - gy) * ex) / den  # along g-p
+                cx, cy = gx + u * dx, gy + u * dy
+                ox, oy, edx, edy, len_e = s[8], s[9], s[10], s[11], s[12]
+                t = ((cx - ox) * edx + (cy - oy) * edy) / (len_e * len_e)  # along the edge
+                out.append((u, e, min(max(t, s[6]), s[7])))
+        out.sort()
+        return [(e, t) for _, e, t in out]
+
+    def _chain_at(self, edge: int, t: float):
+        """The memory chain through the known stretch of ``edge`` containing ``t``."""
+        mem = self.memory
+        terrain = mem.terrain
+        if mem.edge_state(edge) == EdgeState.FULLY:
+            return mem.chain(int(terrain.edges[edge, 0]))
+        st = mem.stretches(edge)
+        for lo, hi in st.tolist():
+            if lo - 1e-9 <= t <= hi + 1e-9:
+                if lo == 0.0:
+                    return mem.chain(int(terrain.edges[edge, 0]))
+                for c in mem.cut_nodes_on_edge(edge):
+                    if c.t == lo:
+                        return mem.chain(c.id)
+        return None
+
+    def _push_update(self, p: tuple[float, float]) -> str | None:
+        """Figure 15: keep the pushed chain end current; a reason to plan, or None."""
+        plan = self.plan
+        assert plan is not None and plan.pushing is not None
+        edge, t, side = plan.pushing
+        chain = self._chain_at(edge, t)
+        if chain is None:
+            return "node_vanished"
+        if chain.closed:
+            return "chain_closed"
+        end = chain.nodes[0] if side == 0 else chain.nodes[-1]
+        if end == plan.last:
+            return None
+        if end in self._stuck:
+            return "stuck"
+        pos = self._node_point(end)
+        if not self._reachable(p, pos):
+            return "pushed"
+        plan.nodes[-1] = end
+        plan.points[-1] = pos
+        plan.index = min(plan.index, len(plan.nodes) - 1)
+        plan.follows += 1
+        self.follows += 1
+        return None
