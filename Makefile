@@ -19,8 +19,7 @@ $(STAMP): $(BIN)/python pyproject.toml
 	touch $@ $(VENV)/.installed
 
 demo: $(VENV)/.installed
-	$(BIN)/colony terrain scenarios/quickstart.toml \
-		--png results/quickstart/terrain.png --geojson results/quickstart/terrain.geojson
+	$(BIN)/colony run scenarios/quickstart.toml
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -7,11 +7,21 @@ line per problem, naming the field, on standard error and exits with status 2 (n
 from __future__ import annotations
 
 import argparse
+import json
+import math
+import os
+import shutil
 import sys
+import tempfile
+import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, get_args
 
-from colony.scenario import Scenario, ScenarioError, load_scenario
+from colony.scenario import Scenario, ScenarioError, StrategyName, check_scenario, load_scenario
+
+if TYPE_CHECKING:
+    from colony.community.model import ColonyModel
 
 __all__ = ["main"]
 
@@ -76,14 +86,309 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     status = 0
     for path in args.scenarios:
         try:
-            load_scenario(path)
+            problems = check_scenario(load_scenario(path))
         except ScenarioError as exc:
+            problems = exc.problems
+        if problems:
             print(f"{path}: invalid", file=sys.stderr)
-            _fail(exc.problems)
+            _fail(problems)
             status = EXIT_BAD_INPUT
         else:
             print(f"{path}: ok")
     return status
+
+
+# ---------------------------------------------------------------------- colony run
+
+
+def _num(value: Any) -> str:
+    """A number as CSV text that reads back exactly and is the same in every process."""
+    if isinstance(value, bool):
+        return str(int(value))
+    if isinstance(value, int):
+        return str(value)
+    if hasattr(value, "item"):  # numpy scalar
+        return _num(value.item())
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def _csv(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> bytes:
+    lines = [",".join(header)]
+    lines.extend(",".join(_num(v) for v in row) for row in rows)
+    return ("\n".join(lines) + "\n").encode()
+
+
+def _json_safe(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_safe(v) for v in value]
+    if hasattr(value, "item"):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def _versions() -> dict[str, str]:
+    import platform
+    from importlib.metadata import PackageNotFoundError, version
+
+    import colony
+
+    out = {"python": platform.python_version(), "colony": colony.__version__}
+    for name in ("mesa", "numpy", "shapely", "scipy", "networkx", "pydantic", "matplotlib"):
+        try:
+            out[name] = version(name)
+        except PackageNotFoundError:
+            out[name] = "missing"
+    return out
+
+
+def run_outputs(model: ColonyModel, scenario: Scenario, wall_time: float) -> dict[str, bytes]:
+    """The files of a run, rendered in memory: name -> bytes (see ``colony run --help``).
+
+    Everything but ``summary.json``'s ``wall_time_s`` is the same, byte for byte, for the same
+    scenario and seed in any process.
+    """
+    from colony.community.metrics import TRIP_COLUMNS
+    from colony.viz.draw import colony_figure, figure_bytes
+
+    dc = model.datacollector
+    names = list(dc.model_vars)
+    n_rows = len(dc.model_vars[names[0]])
+    model_rows = [[step, *(dc.model_vars[k][step] for k in names)] for step in range(n_rows)]
+    tracks = model.trajectories
+    ids = [int(f.unique_id) for f in model.foragers]
+    traj_rows = [
+        (step, ids[i], float(tracks[step, i, 0]), float(tracks[step, i, 1]))
+        for step in range(tracks.shape[0])
+        for i in range(tracks.shape[1])
+    ]
+    patches = [(p.position[0], p.position[1], p.initial, p.quantity) for p in model.food.patches]
+    title = (
+        f"{scenario.name}, seed {scenario.run.seed}: {model.n_foragers} {model.strategy} "
+        f"foragers, {model.food_delivered} food in {model.steps} steps"
+    )
+    fig = colony_figure(
+        model.terrain, nest=model.nest, patches=patches, trajectories=tracks, title=title
+    )
+    summary = {
+        "scenario": scenario.name,
+        "settings": scenario.model_dump(mode="json"),
+        "seed": scenario.run.seed,
+        "versions": _versions(),
+        "steps": model.steps,
+        "nest": list(model.nest),
+        "totals": {
+            "foragers": model.n_foragers,
+            "food_initial": model.food.initial,
+            "food_regrown": model.food.regrown,
+            "food_delivered": model.food_delivered,
+            "food_carried": model.food_carried,
+            "food_remaining": model.food.remaining,
+            "trips": len(model.trips),
+            "distance_walked": model.distance_walked,
+            "unreachable_patch_draws": len(model.food.unreachable),
+        },
+        "efficiency": {
+            "food_per_distance": model.food_per_distance,
+            "food_per_forager_step": model.food_per_forager_step,
+        },
+        "coverage": model.coverage,
+        "mean_return_ratio": model.mean_return_ratio,
+        "wall_time_s": wall_time,
+    }
+    text = json.dumps(_json_safe(summary), indent=1, sort_keys=True, allow_nan=False) + "\n"
+    return {
+        "terrain.geojson": model.terrain.to_geojson(model.geojson_features()).encode(),
+        "model.csv": _csv(["step", *names], model_rows),
+        "trajectories.csv": _csv(["step", "agent_id", "x", "y"], traj_rows),
+        "trips.csv": _csv(TRIP_COLUMNS, [t.row() for t in model.trips]),
+        "summary.json": text.encode(),
+        "final.png": figure_bytes(fig),
+    }
+
+
+def write_folder(out: Path, files: dict[str, bytes]) -> Path:
+    """Write files into a new folder and rename it to ``out`` (replacing an old one).
+
+    The files go into a hidden temporary folder beside ``out``; only when all are written is it
+    renamed into place, so an interrupted run leaves no partial ``out``.
+    """
+    from colony.output import write_bytes
+
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ScenarioError([f"--out: {out} exists and is not a folder"])
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
+    try:
+        for name, data in files.items():
+            write_bytes(tmp / name, data)
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(tmp, 0o777 & ~mask)
+        if out.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".old", dir=out.parent))
+            os.rename(out, old)
+            os.rename(tmp, out)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.rename(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    scenario = _load(args.scenario, args.seed)
+    if args.steps is not None:
+        if not 1 <= args.steps <= 10_000_000:
+            raise ScenarioError([f"--steps: must be between 1 and 10000000 (got {args.steps})"])
+        scenario = scenario.model_copy(
+            update={"run": scenario.run.model_copy(update={"steps": args.steps})}
+        )
+    if args.strategy is not None:
+        scenario = scenario.model_copy(
+            update={"colony": scenario.colony.model_copy(update={"strategy": args.strategy})}
+        )
+    problems = check_scenario(scenario)
+    if problems:
+        return _fail(problems)
+    from tqdm import tqdm
+
+    from colony.community.model import ColonyModel
+    from colony.community.strategies import StrategyUnavailableError
+
+    out = args.out if args.out is not None else Path("results") / scenario.name
+    if out.exists() and not out.is_dir():
+        return _fail([f"--out: {out} exists and is not a folder"])
+    try:
+        model = ColonyModel.from_scenario(scenario)
+    except StrategyUnavailableError as exc:
+        return _fail([f"colony.strategy: {exc}"])
+    start = time.perf_counter()
+    with tqdm(
+        total=scenario.run.steps, file=sys.stderr, unit="step", desc=scenario.name, leave=False
+    ) as bar:
+        while model.running:
+            model.step()
+            bar.update()
+    wall = time.perf_counter() - start
+    write_folder(out, run_outputs(model, scenario, wall))
+    print(
+        f"wrote {out}: {model.steps} steps, {model.food_delivered} of "
+        f"{model.food.initial + model.food.regrown} food delivered in {len(model.trips)} trips, "
+        f"coverage {model.coverage:.1%}, {wall:.1f} s"
+    )
+    return 0
+
+
+# ---------------------------------------------------------------------- colony explore
+
+
+def _free_near_centre(terrain: Any) -> tuple[float, float]:
+    """The free point nearest to the terrain's centre on a fine lattice (the default start)."""
+    import numpy as np
+
+    cx, cy = terrain.width / 2.0, terrain.height / 2.0
+    step = max(terrain.width, terrain.height) / 400.0
+    for k in range(0, 401):
+        span = range(-k, k + 1)
+        ring = [(i, j) for i in span for j in span if max(abs(i), abs(j)) == k]
+        pts = np.array([(cx + i * step, cy + j * step) for i, j in ring])
+        pts = pts[(pts[:, 0] >= 0) & (pts[:, 0] <= terrain.width)]
+        pts = pts[(pts[:, 1] >= 0) & (pts[:, 1] <= terrain.height)]
+        if len(pts) == 0:
+            continue
+        free = pts[~np.asarray(terrain.contains_points(pts), dtype=bool)]
+        if len(free):
+            best = free[np.argmin(np.hypot(free[:, 0] - cx, free[:, 1] - cy))]
+            return (float(best[0]), float(best[1]))
+    return (cx, cy)
+
+
+def _cmd_explore(args: argparse.Namespace) -> int:
+    """One explorer from the start to the goal and back home, drawn as the paper's figure 17."""
+    from colony.explorer import Explorer, ExplorerStatus
+    from colony.output import write_bytes
+    from colony.terrain import generate_terrain
+    from colony.viz.draw import explorer_figure, figure_bytes
+
+    scenario = _load(args.scenario, args.seed)
+    problems = []
+    if not (math.isfinite(args.speed) and args.speed > 0):
+        problems.append(f"--speed: must be a positive number (got {args.speed})")
+    if not (math.isfinite(args.view_radius) and args.view_radius > args.speed):
+        problems.append(f"--view-radius: must exceed the speed (got {args.view_radius})")
+    if args.max_steps < 1:
+        problems.append(f"--max-steps: must be at least 1 (got {args.max_steps})")
+    if problems:
+        return _fail(problems)
+    terrain = generate_terrain(scenario.terrain, scenario.run.seed)
+    goal = (float(args.goal[0]), float(args.goal[1]))
+    start = _free_near_centre(terrain) if args.start is None else tuple(map(float, args.start))
+    size = f"[0, {terrain.width:g}] x [0, {terrain.height:g}]"
+    if not all(math.isfinite(c) for c in (*start, *goal)):
+        problems.append("--start/--goal: coordinates must be finite numbers")
+    else:
+        if not terrain.in_bounds(start):
+            problems.append(f"--start: {start} lies outside the terrain {size}")
+        elif terrain.contains(start):
+            problems.append(f"--start: {start} lies inside an obstacle")
+        if not terrain.in_bounds(goal):
+            problems.append(f"--goal: {goal} lies outside the terrain {size}")
+    if problems:
+        return _fail(problems)
+
+    ex = Explorer(
+        terrain, start, speed=args.speed, view_radius=args.view_radius, replan=args.replan
+    )
+    ex.go_to(goal)
+    out = [start]
+    while ex.status is ExplorerStatus.MOVING and ex.steps < args.max_steps:
+        ex.step()
+        out.append((float(ex.position[0]), float(ex.position[1])))
+    reached = ex.status is ExplorerStatus.REACHED
+    walked_out = ex.distance_walked
+    steps_out = ex.steps
+    gave_up = ex.status is ExplorerStatus.MOVING
+    known = ex.return_home(start)
+    back = [out[-1]]
+    while ex.status is ExplorerStatus.MOVING and ex.steps < steps_out + args.max_steps:
+        ex.step()
+        back.append((float(ex.position[0]), float(ex.position[1])))
+    walked_back = ex.distance_walked - walked_out
+    true, _ = terrain.shortest_path(start, goal)
+
+    png = args.png if args.png is not None else Path("results") / scenario.name / "explore.png"
+    verdict = "reached" if reached else ("gave up" if gave_up else "unreachable")
+    title = (
+        f"{scenario.name}, seed {scenario.run.seed}: speed {args.speed:g}, view radius "
+        f"{args.view_radius:g}, {args.replan}; {verdict}"
+    )
+    fig = explorer_figure(
+        terrain, ex.memory, out_path=out, back_path=back, start=start, goal=goal, title=title
+    )
+    write_bytes(Path(png), figure_bytes(fig))
+    print(f"wrote {png}")
+    print(f"start: {start[0]:.3f} {start[1]:.3f}")
+    if reached:
+        print(f"out length: {walked_out:.3f} ({steps_out} steps)")
+    elif gave_up:
+        print(f"gave up after {steps_out} steps: walked {walked_out:.3f}")
+    else:
+        print(f"unreachable: walked {walked_out:.3f} before giving up ({steps_out} steps)")
+    if ex.status is ExplorerStatus.REACHED:
+        print(f"return length: {walked_back:.3f} (known optimum {known:.3f})")
+    else:
+        print(f"return: not home after {ex.steps - steps_out} steps, walked {walked_back:.3f}")
+    print(f"true shortest path: {true:.3f}" if math.isfinite(true) else "true shortest path: none")
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -103,6 +408,50 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(func=_cmd_terrain)
 
+    p = sub.add_parser(
+        "run",
+        help="run a scenario",
+        description="Run a scenario and write terrain.geojson, model.csv, trajectories.csv, "
+        "trips.csv, summary.json and final.png into a folder, atomically.",
+    )
+    p.add_argument("scenario", help="scenario TOML file")
+    p.add_argument(
+        "--out", type=Path, default=None, help="output folder (default results/<scenario name>)"
+    )
+    p.add_argument("--steps", type=int, default=None, help="override [run] steps")
+    p.add_argument("--seed", type=int, default=None, help="override [run] seed")
+    p.add_argument(
+        "--strategy", choices=get_args(StrategyName), default=None, help="override the strategy"
+    )
+    p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser(
+        "explore",
+        help="one explorer out to a goal and home again (the paper's figure 17)",
+        description="One explorer on the scenario's terrain ([terrain], [run] seed) from the "
+        "start to the goal and back home; draws the terrain, the explorer's chains, cut nodes, "
+        "explored area and both ways, and prints the lengths.",
+    )
+    p.add_argument("scenario", help="scenario TOML file")
+    p.add_argument("--goal", nargs=2, type=float, required=True, metavar=("X", "Y"))
+    p.add_argument(
+        "--start",
+        nargs=2,
+        type=float,
+        default=None,
+        metavar=("X", "Y"),
+        help="default: the free point nearest to the terrain's centre",
+    )
+    p.add_argument("--seed", type=int, default=None, help="override [run] seed")
+    p.add_argument("--speed", type=float, default=2.0, help="step length (default 2)")
+    p.add_argument("--view-radius", type=float, default=30.0, help="view radius (default 30)")
+    p.add_argument("--replan", choices=("eager", "lazy"), default="eager")
+    p.add_argument("--max-steps", type=int, default=1_000_000, help="safety cap on steps per way")
+    p.add_argument(
+        "--png", type=Path, default=None, help="default results/<scenario name>/explore.png"
+    )
+    p.set_defaults(func=_cmd_explore)
+
     p = sub.add_parser("validate", help="check scenario files without running them")
     p.add_argument("scenarios", nargs="+", help="scenario TOML files")
     p.set_defaults(func=_cmd_validate)
@@ -116,6 +465,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args.func(args))
     except ScenarioError as exc:
         return _fail(exc.problems)
+    except KeyboardInterrupt:
+        print("colony: interrupted; nothing written", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

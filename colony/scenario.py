@@ -4,19 +4,40 @@ A scenario is a TOML file of tables. Every table is a pydantic model that forbid
 a misspelt key is an error, not a silent default. `load_scenario` collects every problem of a file
 and raises one `ScenarioError` carrying one line per problem, each starting with the dotted name of
 the field (``terrain.min_diameter: ...``); the CLI prints them and exits with status 2.
+
+Tables: ``[terrain]`` (`TerrainParams`), ``[colony]`` (`ColonySettings`), ``[food]``
+(`FoodSettings`), ``[run]`` (`RunSettings`). Rules that need only the file are checked on load
+(ranges, choices, view radius above speed, nest and patch positions inside the rectangle); rules
+that need the terrain (nest not inside an obstacle, patches placeable and reachable from the nest)
+are checked by `check_scenario`, which generates the terrain and sets up the colony's world
+exactly as the model will.
 """
 
 from __future__ import annotations
 
 import tomllib
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator
 
 from colony.terrain.params import TerrainParams
 
-__all__ = ["RunSettings", "Scenario", "ScenarioError", "load_scenario", "parse_scenario"]
+__all__ = [
+    "ColonySettings",
+    "FoodSettings",
+    "RunSettings",
+    "Scenario",
+    "ScenarioError",
+    "check_scenario",
+    "load_scenario",
+    "parse_scenario",
+]
+
+StrategyName = Literal["explorer", "random", "bug2", "omniscient"]
+SharingMode = Literal["none", "patches", "maps"]
+ReplanMode = Literal["eager", "lazy"]
+PlacementMode = Literal["random", "clustered"]
 
 
 class ScenarioError(ValueError):
@@ -45,12 +66,73 @@ class RunSettings(BaseModel):
     steps: int = Field(1000, ge=1, le=10_000_000)
 
 
+class ColonySettings(BaseModel):
+    """The ``[colony]`` table.
+
+    Attributes:
+        foragers: Number of foragers.
+        speed: Longest step of a forager.
+        view_radius: Radius of its view; must be above ``speed``.
+        strategy: How foragers navigate: ``explorer``, ``random``, ``bug2`` or ``omniscient``.
+        sharing: What foragers share at the nest: ``none``, ``patches`` or ``maps``.
+        capacity: Food units carried per trip.
+        replan: The explorer's replanning setting: ``eager`` or ``lazy``.
+        nest: ``[x, y]`` of the nest, or absent for a free point near the centre.
+        nest_radius: Foragers this close to the nest share at it (default: the view radius).
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    foragers: int = Field(10, ge=1, le=100_000)
+    speed: float = Field(2.0, gt=0, le=1e6)
+    view_radius: float = Field(30.0, gt=0, le=1e7)
+    strategy: StrategyName = "explorer"
+    sharing: SharingMode = "none"
+    capacity: int = Field(1, ge=1, le=1_000_000)
+    replan: ReplanMode = "eager"
+    nest: tuple[float, float] | None = None
+    nest_radius: float | None = Field(None, ge=0.0, le=1e7)
+
+    @field_validator("view_radius")
+    @classmethod
+    def _view_above_speed(cls, value: float, info: ValidationInfo) -> float:
+        speed = info.data.get("speed")
+        if speed is not None and not value > speed:
+            raise ValueError(f"must be above speed ({speed}), got {value}")
+        return value
+
+
+class FoodSettings(BaseModel):
+    """The ``[food]`` table.
+
+    Attributes:
+        patches: Number of patches (drawn in free space reachable from the nest).
+        quantity: Initial food units per patch.
+        placement: ``random`` (uniform) or ``clustered`` (around a few centres).
+        regrowth: Units per step each patch regrows, up to its initial quantity.
+        positions: ``[[x, y], ...]`` explicit patch points instead of drawn ones.
+        min_distance: Least distance of a drawn patch from the nest (default: the larger of
+            twice the view radius and a tenth of the terrain's shorter side).
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    patches: int = Field(5, ge=0, le=10_000)
+    quantity: int = Field(20, ge=1, le=1_000_000_000)
+    placement: PlacementMode = "random"
+    regrowth: float = Field(0.0, ge=0.0, le=1e6)
+    positions: list[tuple[float, float]] | None = Field(None, max_length=10_000)
+    min_distance: float | None = Field(None, ge=0.0, le=1e7)
+
+
 class Scenario(BaseModel):
     """A whole scenario file.
 
     Attributes:
         name: Name used for the default output folder (the file's stem unless given).
         terrain: Generator parameters (`TerrainParams`).
+        colony: The foragers (`ColonySettings`).
+        food: The food patches (`FoodSettings`).
         run: Run settings.
     """
 
@@ -58,6 +140,8 @@ class Scenario(BaseModel):
 
     name: str = Field("scenario", min_length=1, max_length=200, pattern=r"^[A-Za-z0-9_.-]+$")
     terrain: TerrainParams = TerrainParams()
+    colony: ColonySettings = ColonySettings()
+    food: FoodSettings = FoodSettings()
     run: RunSettings = RunSettings()
 
 
@@ -94,9 +178,78 @@ def parse_scenario(data: dict[str, Any], *, name: str = "scenario") -> Scenario:
     if not data:
         raise ScenarioError(["scenario: the file is empty; it needs at least a [run] table"])
     try:
-        return Scenario.model_validate({"name": name, **data})
+        scenario = Scenario.model_validate({"name": name, **data})
     except ValidationError as exc:
         raise ScenarioError(_messages(exc)) from None
+    problems = _cross_checks(scenario)
+    if problems:
+        raise ScenarioError(problems)
+    return scenario
+
+
+def _cross_checks(scenario: Scenario) -> list[str]:
+    """Rules across tables that need no terrain: positions inside the rectangle, counts agree."""
+    width, height = scenario.terrain.width, scenario.terrain.height
+    problems = []
+
+    def inside(p: tuple[float, float]) -> bool:
+        return 0.0 <= p[0] <= width and 0.0 <= p[1] <= height
+
+    nest = scenario.colony.nest
+    if nest is not None and not inside(nest):
+        problems.append(
+            f"colony.nest: outside the terrain [0, {width:g}] x [0, {height:g}] (got {list(nest)})"
+        )
+    food = scenario.food
+    if food.positions is not None:
+        for i, p in enumerate(food.positions):
+            if not inside(p):
+                problems.append(
+                    f"food.positions[{i}]: outside the terrain [0, {width:g}] x [0, {height:g}] "
+                    f"(got {list(p)})"
+                )
+        if "patches" in food.model_fields_set and food.patches != len(food.positions):
+            problems.append(
+                f"food.patches: must equal the number of food.positions ({len(food.positions)}), "
+                f"got {food.patches}"
+            )
+    return problems
+
+
+def check_scenario(scenario: Scenario) -> list[str]:
+    """Generate the scenario's terrain and check what needs it; one message per problem.
+
+    Checks that the nest is not inside an obstacle (``colony.nest``; an automatic nest must be
+    found), and that the food patches can be placed in free space reachable from the nest
+    (``food.patches``) or, when given, that each position is free and reachable
+    (``food.positions[i]``). The world is set up exactly as `ColonyModel` will set it up (same
+    terrain, same generator draws).
+
+    Returns:
+        The problems (empty when the scenario can run).
+    """
+    import numpy as np
+
+    from colony.community.food import FoodPlacementError
+    from colony.community.model import ColonySetupError, make_terrain, setup_world
+
+    terrain = make_terrain(scenario.terrain, scenario.run.seed)
+    colony, food = scenario.colony, scenario.food
+    try:
+        setup_world(
+            terrain,
+            rng=np.random.default_rng(scenario.run.seed),
+            nest=colony.nest,
+            speed=colony.speed,
+            view_radius=colony.view_radius,
+            food_patches=food.patches,
+            food_placement=food.placement,
+            food_positions=food.positions,
+            food_min_distance=food.min_distance,
+        )
+    except (ColonySetupError, FoodPlacementError) as exc:
+        return list(exc.problems)
+    return []
 
 
 def load_scenario(path: str | Path) -> Scenario:

@@ -1,0 +1,311 @@
+"""The forager: a Mesa agent that drives its own navigator (strategy) to find and fetch food.
+
+A `Forager` holds a `Strategy` object (its navigator, with its own memory or planner), the
+patches it has seen with their last-seen quantity, what it carries, and its open trip. Each step:
+
+1. decide, if it is at the nest ready to leave (after a deposit, or at the start): go to the
+   nearest known patch whose last-seen quantity is above zero (Euclidean nearest, ties by id),
+   else explore;
+2. move one step (`Strategy.step`);
+3. look: every patch within the view radius on a free sight line is (re)recorded with its
+   quantity now;
+4. act on where it is:
+
+   - ``explore``: a non-empty patch in its records -> ``go_to_food``; the strategy has explored
+     everything -> ``go_home`` (and ``idle`` at the nest);
+   - ``go_to_food``: on the patch -> take ``min(capacity, quantity)``; with food -> ``carry_home``
+     (the trip's pickup: the strategy's known-optimal return length and the true one are
+     recorded); an empty patch, or a goal the strategy declares unreachable -> the next known
+     patch, or ``explore``; a target seen empty on the way -> the same;
+   - ``carry_home`` / ``go_home``: at the nest -> ``deposit`` (the food is delivered, the trip is
+     complete) or ``idle``.
+
+``deposit`` lasts the step of arrival; sharing at the nest (`share_at_nest`) happens at the end of
+that step; the forager leaves in the next one.
+
+Sharing, among the foragers at the nest at the end of a step (the model decides who is: within
+its ``nest_radius`` of the nest):
+``"none"``; ``"patches"``: each learns the others' patch records (the most recent sighting of
+each patch wins); ``"maps"``: also the memories are merged, so each ends with the union
+(`TerrainMemory.merge`, commutative and idempotent; strategies without a memory do not take part).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import Enum
+from typing import TYPE_CHECKING, Any
+
+import mesa
+import numpy as np
+
+from colony.community.metrics import Trip
+from colony.community.strategies import Status, Strategy
+
+if TYPE_CHECKING:
+    from colony.community.model import ColonyModel
+
+__all__ = ["Forager", "ForagerState", "Sighting", "share_at_nest"]
+
+
+class ForagerState(Enum):
+    """What a forager is doing."""
+
+    EXPLORE = "explore"
+    GO_TO_FOOD = "go_to_food"
+    CARRY_HOME = "carry_home"
+    DEPOSIT = "deposit"
+    GO_HOME = "go_home"
+    IDLE = "idle"
+
+
+@dataclass(frozen=True)
+class Sighting:
+    """What a forager knows of one patch: its quantity when last seen, and when."""
+
+    quantity: int
+    step: int
+
+
+class Forager(mesa.Agent):
+    """A forager of the colony.
+
+    Args:
+        model: The `ColonyModel`.
+        navigator: Its own strategy object (at the nest).
+        nest: The nest.
+        capacity: Units it can carry per trip.
+
+    Attributes:
+        navigator: Its `Strategy`.
+        state: Its `ForagerState`.
+        carrying: Units carried now.
+        food_delivered: Units delivered so far.
+        known: Patch id -> `Sighting`.
+        unreachable: Patches its strategy gave up on (forgotten once seen again).
+        target: The patch it is heading for, or None.
+        trips: Its completed trips.
+    """
+
+    def __init__(self, model: ColonyModel, navigator: Strategy, nest: Any, capacity: int = 1):
+        super().__init__(model)
+        self.navigator = navigator
+        self.nest = (float(nest[0]), float(nest[1]))
+        self.capacity = int(capacity)
+        self.carrying = 0
+        self.food_delivered = 0
+        self.known: dict[int, Sighting] = {}
+        self.unreachable: set[int] = set()
+        self.target: int | None = None
+        self.trips: list[Trip] = []
+        self.state = ForagerState.DEPOSIT  # at the nest, ready to leave
+        self._depart: tuple[int, float] | None = None
+        self._pickup: tuple[int, int, float, float, float, int] | None = None
+        self._trip_patch = -1
+        self._true_return = math.nan
+        self._look()
+        self._leave_nest()
+
+    # ------------------------------------------------------------------ reporters
+
+    @property
+    def position(self) -> np.ndarray:
+        """``(2,)`` where it is."""
+        return self.navigator.position
+
+    @property
+    def x(self) -> float:
+        """Its x."""
+        return float(self.navigator.position[0])
+
+    @property
+    def y(self) -> float:
+        """Its y."""
+        return float(self.navigator.position[1])
+
+    @property
+    def distance_walked(self) -> float:
+        """Distance walked so far."""
+        return float(self.navigator.distance_walked)
+
+    @property
+    def state_name(self) -> str:
+        """Its state as a string."""
+        return self.state.value
+
+    @property
+    def at_nest(self) -> bool:
+        """Whether it stands exactly on the nest."""
+        p = self.navigator.position
+        return float(p[0]) == self.nest[0] and float(p[1]) == self.nest[1]
+
+    # ------------------------------------------------------------------ one step
+
+    def step(self) -> None:
+        """Decide (at the nest), move, look, act."""
+        if self.state is ForagerState.DEPOSIT:
+            self._leave_nest()
+        elif self.state is ForagerState.IDLE:
+            if self.carrying or not self.at_nest or self._choose_food() is None:
+                return
+        was_home = self.at_nest
+        before = self.distance_walked
+        self.navigator.step()
+        if was_home and self._depart is None and not self.at_nest:
+            self._depart = (self.model.steps, before)
+        self._look()
+        self._act()
+
+    def _look(self) -> None:
+        food = self.model.food
+        step = self.model.steps
+        for i in food.visible_from(self.model.terrain, self.navigator.position, self.view_radius):
+            self.known[i] = Sighting(food[i].quantity, step)
+            self.unreachable.discard(i)
+
+    @property
+    def view_radius(self) -> float:
+        """The view radius of the colony."""
+        return float(self.model.view_radius)
+
+    def _act(self) -> None:
+        status = self.navigator.status
+        state = self.state
+        if state is ForagerState.EXPLORE:
+            if self._choose_food() is None and status is Status.EXPLORED:
+                self._go_home()
+        elif state is ForagerState.GO_TO_FOOD:
+            assert self.target is not None
+            if status is Status.REACHED:
+                self._pick_up()
+            elif status is Status.UNREACHABLE:
+                self.unreachable.add(self.target)
+                self._retarget()
+            elif self.known[self.target].quantity <= 0:
+                self._retarget()
+        elif state in (ForagerState.CARRY_HOME, ForagerState.GO_HOME):
+            if status is Status.REACHED and self.at_nest:
+                self._arrive()
+            elif status is Status.UNREACHABLE:  # cannot happen on a connected terrain
+                self.state = ForagerState.IDLE
+
+    # ------------------------------------------------------------------ decisions
+
+    def _choose_food(self) -> int | None:
+        """Head for the nearest known non-empty patch; returns its id, or None."""
+        food = self.model.food
+        p = self.navigator.position
+        options = sorted(
+            (math.dist(food[i].position, p), i)
+            for i, s in self.known.items()
+            if s.quantity > 0 and i not in self.unreachable
+        )
+        for _, i in options:
+            self.navigator.go_to(food[i].position)
+            if self.navigator.status is Status.UNREACHABLE:
+                self.unreachable.add(i)
+                continue
+            self.target = i
+            self.state = ForagerState.GO_TO_FOOD
+            if self.navigator.status is Status.REACHED:
+                self._pick_up()
+            return i
+        if options and self.state is ForagerState.EXPLORE:
+            self.navigator.explore()  # the failed attempts replaced its goal: explore on
+        return None
+
+    def _retarget(self) -> None:
+        self.target = None
+        if self._choose_food() is None:
+            self._explore()
+
+    def _explore(self) -> None:
+        self.target = None
+        self.state = ForagerState.EXPLORE
+        self.navigator.explore()
+
+    def _leave_nest(self) -> None:
+        self._depart = None
+        if self._choose_food() is None:
+            self._explore()
+
+    def _pick_up(self) -> None:
+        assert self.target is not None
+        patch = self.model.food[self.target]
+        got = patch.take(self.capacity)
+        self.known[self.target] = Sighting(patch.quantity, self.model.steps)
+        if got == 0:
+            self._retarget()
+            return
+        self.carrying = got
+        pos = tuple(float(c) for c in self.navigator.position)
+        out = self.distance_walked - (self._depart[1] if self._depart else 0.0)
+        depart_step = self._depart[0] if self._depart else self.model.steps
+        known = float(self.navigator.return_home(self.nest))
+        true = float(self.model.terrain.shortest_path(pos, self.nest)[0])
+        self._pickup = (depart_step, self.model.steps, out, self.distance_walked, known, got)
+        self._true_return = true
+        self.state = ForagerState.CARRY_HOME
+        self._trip_patch = self.target
+        self.target = None
+
+    def _go_home(self) -> None:
+        self.target = None
+        self.navigator.return_home(self.nest)
+        self.state = ForagerState.GO_HOME
+        if self.at_nest:
+            self.state = ForagerState.IDLE
+
+    def _arrive(self) -> None:
+        if self.state is ForagerState.GO_HOME:
+            self.state = ForagerState.IDLE
+            return
+        assert self._pickup is not None
+        depart_step, pickup_step, out, at_pickup, known, got = self._pickup
+        self.food_delivered += self.carrying
+        self.model.food_delivered += self.carrying
+        trip = Trip(
+            agent_id=int(self.unique_id),
+            patch_id=int(self._trip_patch),
+            depart_step=int(depart_step),
+            pickup_step=int(pickup_step),
+            home_step=int(self.model.steps),
+            out_length=float(out),
+            return_length=float(self.distance_walked - at_pickup),
+            known_optimal_return=known,
+            true_optimal_return=self._true_return,
+            food=int(got),
+        )
+        self.trips.append(trip)
+        self.model.trips.append(trip)
+        self.carrying = 0
+        self._pickup = None
+        self.state = ForagerState.DEPOSIT
+
+
+def share_at_nest(foragers: list[Forager], sharing: str) -> None:
+    """Sharing among the foragers at the nest (see the module docstring).
+
+    Args:
+        foragers: The foragers at the nest, in a fixed order.
+        sharing: ``"none"``, ``"patches"`` or ``"maps"``.
+    """
+    if sharing == "none" or len(foragers) < 2:
+        return
+    best: dict[int, Sighting] = {}
+    for f in foragers:
+        for i, s in f.known.items():
+            old = best.get(i)
+            if old is None or (s.step, -s.quantity) > (old.step, -old.quantity):
+                best[i] = s
+    for f in foragers:
+        f.known = dict(sorted(best.items()))
+    if sharing == "maps":
+        navs = [f.navigator for f in foragers if f.navigator.memory is not None]
+        if len(navs) > 1:
+            first = navs[0]
+            for other in navs[1:]:
+                first.share_map(other)
+            for other in navs[1:]:
+                other.share_map(first)

@@ -1,0 +1,190 @@
+"""What a run measures: trips, coverage, foraging efficiency (product glossary).
+
+**Trip.** One forager's journey from leaving the nest to arriving back with food (`Trip`). Its
+*out length* is the distance walked from departure to pickup, its *return length* the distance
+from pickup to the nest; the *known optimum* is what the forager's strategy reported as the
+shortest return through what it knew at pickup (NaN for a strategy that keeps no map: Bug2),
+the *true optimum* `Terrain.shortest_path` from the pickup point to the nest.
+
+**Coverage.** Fraction of the terrain's free area inside the union of the explored areas of all
+foragers. A forager's explored area is its memory's capsules (closed ones and the open one) when
+its strategy keeps a `TerrainMemory`, else the capsules of its own trajectory with its view radius
+(what it has looked at). `CoverageTracker` keeps the union incrementally with shapely: capsule
+rows it has already united are remembered (a set of 5-tuples, so capsules merged into several
+memories by map sharing are united once), new rows are grouped into chains (consecutive rows
+sharing an end point and a radius), each chain is one ``LineString.buffer`` (the union of the
+capsules of a polyline of one radius is its buffer), and the union is intersected with the free
+space (rectangle minus obstacles) to measure it. Buffers approximate each disc by a polygon of
+``4 * quad_segs`` sides (default 32), so coverage is low by at most about 0.6 % of the explored
+area. The model updates it every ``coverage_every`` steps and at the end (reporting the last
+value in between).
+
+**Efficiency.** Food delivered per unit of distance walked by the colony, and per forager-step.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import astuple, dataclass, fields
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import shapely
+from shapely.geometry import LineString, Point, box
+
+if TYPE_CHECKING:
+    from colony.terrain.terrain import Terrain
+
+__all__ = [
+    "TRIP_COLUMNS",
+    "CoverageTracker",
+    "Trip",
+    "coverage_of_capsules",
+    "food_per_distance",
+    "food_per_forager_step",
+]
+
+
+@dataclass(frozen=True)
+class Trip:
+    """One completed trip (see the module docstring).
+
+    Attributes:
+        agent_id: The forager's ``unique_id``.
+        patch_id: The patch the food came from.
+        depart_step: Step in which the forager left the nest.
+        pickup_step: Step in which it reached the patch and took the food.
+        home_step: Step in which it arrived back at the nest.
+        out_length: Distance walked from departure to pickup.
+        return_length: Distance walked from pickup to the nest.
+        known_optimal_return: The strategy's known-optimal return length at pickup.
+        true_optimal_return: The true shortest path from the pickup point to the nest.
+        food: Units brought home.
+    """
+
+    agent_id: int
+    patch_id: int
+    depart_step: int
+    pickup_step: int
+    home_step: int
+    out_length: float
+    return_length: float
+    known_optimal_return: float
+    true_optimal_return: float
+    food: int
+
+    @property
+    def return_ratio(self) -> float:
+        """Return length over the true optimum (>= 1); NaN when the optimum is 0."""
+        if self.true_optimal_return > 0:
+            return self.return_length / self.true_optimal_return
+        return math.nan
+
+    def row(self) -> tuple[Any, ...]:
+        """The trip as a row in `TRIP_COLUMNS` order."""
+        return astuple(self)
+
+
+TRIP_COLUMNS: tuple[str, ...] = tuple(f.name for f in fields(Trip))
+
+
+def food_per_distance(food: float, distance: float) -> float:
+    """Food delivered per unit distance walked (NaN before anyone has walked)."""
+    return food / distance if distance > 0 else math.nan
+
+
+def food_per_forager_step(food: float, foragers: int, steps: int) -> float:
+    """Food delivered per forager-step (NaN before the first step)."""
+    return food / (foragers * steps) if foragers > 0 and steps > 0 else math.nan
+
+
+def _chains(rows: np.ndarray) -> list[tuple[np.ndarray, float]]:
+    """Split capsule rows into polylines: consecutive rows that share an end and a radius."""
+    if len(rows) == 0:
+        return []
+    joins = np.all(rows[1:, 0:2] == rows[:-1, 2:4], axis=1) & (rows[1:, 4] == rows[:-1, 4])
+    breaks = np.flatnonzero(~joins) + 1
+    out = []
+    for part in np.split(rows, breaks):
+        pts = np.concatenate([part[:, 0:2], part[-1:, 2:4]])
+        out.append((pts, float(part[0, 4])))
+    return out
+
+
+def _buffer(points: np.ndarray, radius: float, quad_segs: int) -> Any:
+    if len(points) == 2 and np.array_equal(points[0], points[1]):
+        return Point(points[0]).buffer(radius, quad_segs=quad_segs)
+    return LineString(points).buffer(radius, quad_segs=quad_segs)
+
+
+class CoverageTracker:
+    """The union of explored areas, kept incrementally (see the module docstring).
+
+    Args:
+        terrain: The terrain.
+        quad_segs: Segments per quarter circle of the buffers.
+    """
+
+    def __init__(self, terrain: Terrain, quad_segs: int = 8) -> None:
+        self.terrain = terrain
+        self.quad_segs = int(quad_segs)
+        rect = box(0.0, 0.0, terrain.width, terrain.height)
+        obstacles = shapely.union_all(list(terrain.obstacles)) if terrain.n_obstacles else None
+        self.free = rect if obstacles is None else rect.difference(obstacles)
+        shapely.prepare(self.free)
+        self.free_area = float(self.free.area)
+        self._seen: set[tuple[float, ...]] = set()
+        self._union: Any = None
+        self.value = 0.0
+
+    def add(self, capsules: np.ndarray, extra: list[np.ndarray] | None = None) -> None:
+        """Unite capsule rows ``(k, 5)`` (those already united are skipped).
+
+        Args:
+            capsules: Closed capsules (remembered, never united twice).
+            extra: Growing capsules (open ones): united now, not remembered.
+        """
+        self.add_groups([(capsules, None)] + [(np.zeros((0, 5)), row) for row in extra or []])
+
+    def add_groups(self, groups: list[tuple[np.ndarray, np.ndarray | None]]) -> None:
+        """Unite several foragers' capsules at once: ``(closed rows, open capsule or None)``.
+
+        A forager's open capsule usually continues its last closed one, so it is chained with
+        them (one buffer) but not remembered, since it grows.
+        """
+        geoms = []
+        for capsules, open_row in groups:
+            rows = np.asarray(capsules, dtype=np.float64).reshape(-1, 5)
+            fresh = []
+            for row in map(tuple, rows.tolist()):
+                if row not in self._seen:
+                    self._seen.add(row)
+                    fresh.append(row)
+            if open_row is not None:
+                fresh.append(tuple(np.asarray(open_row, dtype=np.float64).reshape(5).tolist()))
+            for pts, r in _chains(np.array(fresh, dtype=np.float64).reshape(-1, 5)):
+                geoms.append(_buffer(pts, r, self.quad_segs))
+        if not geoms:
+            return
+        new = shapely.union_all(geoms)
+        self._union = new if self._union is None else self._union.union(new)
+
+    def measure(self) -> float:
+        """Coverage now: explored free area over free area (also stored in ``value``)."""
+        if self._union is not None and self.free_area > 0:
+            measured = float(self._union.intersection(self.free).area / self.free_area)
+            # The union only grows; shapely's rounding may shrink its area by an ulp or so.
+            self.value = min(1.0, max(self.value, measured))
+        return self.value
+
+    @property
+    def explored(self) -> Any:
+        """The union of explored areas (a shapely geometry, or None)."""
+        return self._union
+
+
+def coverage_of_capsules(terrain: Terrain, capsules: np.ndarray, quad_segs: int = 8) -> float:
+    """Coverage of one set of capsules, from scratch (a check on `CoverageTracker`)."""
+    tracker = CoverageTracker(terrain, quad_segs)
+    tracker.add(capsules)
+    return tracker.measure()

@@ -1,0 +1,507 @@
+"""`ColonyModel`: the Mesa model of a foraging colony, the one place where terrain, explorer and
+Mesa meet.
+
+A colony of `Forager` agents lives at a nest on a terrain of polygon obstacles, with food patches
+placed in free space reachable from the nest. Every parameter is a keyword argument with a
+default, so ``mesa.batch_run(ColonyModel, parameters={...})`` works as it is::
+
+    mesa.batch_run(ColonyModel, parameters={"foragers": [1, 4], "strategy": ["omniscient",
+                   "random"]}, iterations=2, max_steps=300)
+
+Randomness comes only from ``self.rng`` (Mesa's seeded ``numpy.random.Generator``), consumed in a
+fixed order: food placement first, then one child generator per forager (``rng.spawn``), then the
+activation order of every step (``rng.permutation``). Mesa's ``self.random`` is never used
+(``AgentSet.shuffle_do`` would use it). The terrain is generated from ``terrain_seed`` (default:
+``seed``), as ``colony terrain`` does, and cached per (parameters, seed) in this process.
+
+One step: food regrows; every forager steps, in a random order; the foragers at the nest (within
+``nest_radius`` of it, default the view radius) share (`share_at_nest`) whenever that group
+changes; trajectories are recorded; coverage is updated every ``coverage_every`` steps
+and at the end; the `DataCollector` collects. The run stops (``running = False``) when all food is
+delivered (nothing left on the patches or carried, and no regrowth), when every forager is idle,
+or at ``max_steps``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from typing import Any
+
+import mesa
+import numpy as np
+
+from colony.community.agents import Forager, ForagerState, share_at_nest
+from colony.community.food import FoodSupply, Placement, check_positions, place_patches
+from colony.community.metrics import (
+    CoverageTracker,
+    Trip,
+    food_per_distance,
+    food_per_forager_step,
+)
+from colony.community.strategies import STRATEGIES, make_strategy
+from colony.terrain import Terrain, TerrainParams, generate_terrain
+
+__all__ = ["ColonyModel", "ColonySetupError", "find_nest", "make_terrain", "setup_world"]
+
+SHARING = ("none", "patches", "maps")
+PLACEMENTS = ("random", "clustered")
+REPLANS = ("eager", "lazy")
+
+_TERRAINS: OrderedDict[tuple[TerrainParams, int], Terrain] = OrderedDict()
+_TERRAIN_CACHE = 8
+
+
+class ColonySetupError(ValueError):
+    """A colony that cannot be set up; `problems` holds ``"field.path: message"`` lines."""
+
+    def __init__(self, problems: list[str]):
+        self.problems = list(problems)
+        super().__init__("\n".join(self.problems))
+
+
+def make_terrain(params: TerrainParams | None, seed: int) -> Terrain:
+    """`generate_terrain`, cached per ``(params, seed)`` in this process (a few most recent)."""
+    params = params if params is not None else TerrainParams()
+    key = (params, int(seed))
+    terrain = _TERRAINS.get(key)
+    if terrain is None:
+        terrain = generate_terrain(params, int(seed))
+        _TERRAINS[key] = terrain
+        while len(_TERRAINS) > _TERRAIN_CACHE:
+            _TERRAINS.popitem(last=False)
+    else:
+        _TERRAINS.move_to_end(key)
+    return terrain
+
+
+def find_nest(terrain: Terrain, clearance: float) -> tuple[float, float] | None:
+    """The free point nearest the centre whose disc of radius ``clearance`` meets no edge.
+
+    Candidates lie on a square lattice of spacing ``clearance / 2`` centred on the terrain's
+    centre, taken by distance from it (ties in lattice order). Halves the clearance (down to
+    1/64 of it) when no candidate has it. Deterministic.
+    """
+    cx, cy = terrain.width / 2, terrain.height / 2
+    c = float(clearance)
+    for _ in range(7):
+        step = c / 2
+        nx = int(terrain.width / 2 // step)
+        ny = int(terrain.height / 2 // step)
+        ii, jj = np.meshgrid(np.arange(-nx, nx + 1), np.arange(-ny, ny + 1), indexing="ij")
+        ii, jj = ii.ravel(), jj.ravel()
+        order = np.lexsort((jj, ii, ii * ii + jj * jj))
+        for k in order.tolist():
+            p = (cx + float(ii[k]) * step, cy + float(jj[k]) * step)
+            if not (c <= p[0] <= terrain.width - c and c <= p[1] <= terrain.height - c):
+                continue
+            if terrain.contains(p):
+                continue
+            if terrain.edges_in_circle(p, c).size == 0:
+                return p
+        c /= 2
+    return None
+
+
+def setup_world(
+    terrain: Terrain,
+    *,
+    rng: np.random.Generator,
+    nest: Any = None,
+    speed: float = 2.0,
+    view_radius: float = 30.0,
+    food_patches: int = 5,
+    food_placement: str = "random",
+    food_positions: Any = None,
+    food_min_distance: float | None = None,
+) -> tuple[tuple[float, float], Placement]:
+    """The nest and the food patches of a colony (the model's first use of its generator).
+
+    ``check_scenario`` calls this with ``np.random.default_rng(seed)`` to see exactly what the
+    model will set up.
+
+    Raises:
+        ColonySetupError: naming ``colony.nest`` or ``food.*`` for each problem.
+    """
+    if nest is None:
+        where = find_nest(terrain, max(2.0 * speed, 0.5 * view_radius))
+        if where is None:
+            raise ColonySetupError(
+                ["colony.nest: no free point with clearance found near the centre; give one"]
+            )
+        nest_pt = where
+    else:
+        nest_pt = (float(nest[0]), float(nest[1]))
+        if not (
+            math.isfinite(nest_pt[0]) and math.isfinite(nest_pt[1]) and terrain.in_bounds(nest_pt)
+        ):
+            raise ColonySetupError([f"colony.nest: outside the terrain (got {list(nest_pt)})"])
+        if terrain.contains(nest_pt):
+            raise ColonySetupError([f"colony.nest: inside an obstacle (got {list(nest_pt)})"])
+    if food_positions is not None:
+        problems = check_positions(terrain, nest_pt, list(food_positions))
+        if problems:
+            raise ColonySetupError(problems)
+        placement = Placement(tuple((float(x), float(y)) for x, y in food_positions), ())
+    else:
+        if food_min_distance is None:
+            food_min_distance = max(2.0 * view_radius, 0.1 * min(terrain.width, terrain.height))
+        placement = place_patches(
+            terrain,
+            nest_pt,
+            int(food_patches),
+            rng=rng,
+            placement=food_placement,
+            min_distance=float(food_min_distance),
+        )
+    return nest_pt, placement
+
+
+class ColonyModel(mesa.Model):
+    """A foraging colony on a procedurally generated terrain.
+
+    Args:
+        foragers: Number of foragers.
+        speed: Longest step of a forager.
+        view_radius: Radius of a forager's view (above ``speed``).
+        strategy: ``"explorer"``, ``"random"``, ``"bug2"`` or ``"omniscient"``.
+        sharing: ``"none"``, ``"patches"`` or ``"maps"`` (at the nest).
+        capacity: Food units a forager carries per trip.
+        replan: The explorer's replanning setting (``"eager"`` or ``"lazy"``).
+        food_patches: Number of patches (ignored when ``food_positions`` is given).
+        food_quantity: Initial units per patch.
+        food_placement: ``"random"`` or ``"clustered"``.
+        food_positions: Explicit patch points, or None to draw them.
+        food_min_distance: Least distance of a drawn patch from the nest (default
+            ``max(2 view_radius, 10 % of the shorter side)``).
+        regrowth: Units per step each patch regrows (up to its initial quantity).
+        terrain: A `Terrain`, `TerrainParams`, a scenario (its ``terrain`` table and run seed),
+            or None for the default parameters.
+        terrain_seed: Seed of the generated terrain (default: ``seed``, else 0).
+        nest: The nest, or None for a free point near the centre with clearance.
+        nest_radius: Foragers within this distance of the nest are *at the nest* for sharing
+            (default: the view radius; 0: only those standing on it).
+        max_steps: Step limit of the run.
+        coverage_every: Steps between coverage updates (also at the end).
+        seed: Seed of ``self.rng`` (Mesa).
+    """
+
+    def __init__(
+        self,
+        *,
+        foragers: int = 10,
+        speed: float = 2.0,
+        view_radius: float = 30.0,
+        strategy: str = "explorer",
+        sharing: str = "none",
+        capacity: int = 1,
+        replan: str = "eager",
+        food_patches: int = 5,
+        food_quantity: int = 20,
+        food_placement: str = "random",
+        food_positions: Any = None,
+        food_min_distance: float | None = None,
+        regrowth: float = 0.0,
+        terrain: Any = None,
+        terrain_seed: int | None = None,
+        nest: Any = None,
+        nest_radius: float | None = None,
+        max_steps: int = 1000,
+        coverage_every: int = 10,
+        seed: int | None = None,
+    ) -> None:
+        super().__init__(seed=seed)
+        _check_args(
+            foragers,
+            speed,
+            view_radius,
+            strategy,
+            sharing,
+            capacity,
+            replan,
+            food_quantity,
+            food_placement,
+            regrowth,
+            max_steps,
+            coverage_every,
+        )
+        self.n_foragers = int(foragers)
+        self.speed = float(speed)
+        self.view_radius = float(view_radius)
+        self.strategy = strategy
+        self.sharing = sharing
+        self.capacity = int(capacity)
+        self.replan = replan
+        self.max_steps = int(max_steps)
+        self.coverage_every = int(coverage_every)
+        self.nest_radius = self.view_radius if nest_radius is None else float(nest_radius)
+        self._nest_group: tuple[int, ...] = ()
+        self.terrain = self._terrain(terrain, terrain_seed, seed)
+        self.nest, placement = setup_world(
+            self.terrain,
+            rng=self.rng,
+            nest=nest,
+            speed=self.speed,
+            view_radius=self.view_radius,
+            food_patches=food_patches,
+            food_placement=food_placement,
+            food_positions=food_positions,
+            food_min_distance=food_min_distance,
+        )
+        self.food = FoodSupply(placement.positions, food_quantity, regrowth, placement.unreachable)
+        self.food_delivered = 0
+        self.trips: list[Trip] = []
+        self._ratio_sum = 0.0
+        self._ratio_n = 0
+        self._trips_seen = 0
+        rngs = self.rng.spawn(self.n_foragers)
+        self.foragers: list[Forager] = []
+        for child in rngs:
+            nav = make_strategy(
+                strategy,
+                self.terrain,
+                self.nest,
+                speed=self.speed,
+                view_radius=self.view_radius,
+                rng=child,
+                replan=replan,
+            )
+            self.foragers.append(Forager(self, nav, self.nest, self.capacity))
+        self.coverage_tracker = CoverageTracker(self.terrain)
+        self._cov_rows = [0] * self.n_foragers
+        self._cov_step = 0
+        self._positions: list[np.ndarray] = [self._current_positions()]
+        self._update_coverage()
+        self.datacollector = mesa.DataCollector(
+            model_reporters={
+                "food_delivered": "food_delivered",
+                "food_remaining": lambda m: m.food.remaining,
+                "food_carried": lambda m: m.food_carried,
+                "food_regrown": lambda m: m.food.regrown,
+                "coverage": lambda m: m.coverage_tracker.value,
+                "trips_completed": lambda m: len(m.trips),
+                "mean_return_ratio": lambda m: m.mean_return_ratio,
+                "distance_walked": lambda m: m.distance_walked,
+                "food_per_distance": lambda m: m.food_per_distance,
+                "food_per_forager_step": lambda m: m.food_per_forager_step,
+                **{f"foragers_{s.value}": (lambda m, s=s: m.count_state(s)) for s in ForagerState},
+            },
+            agent_reporters={
+                "x": "x",
+                "y": "y",
+                "state": "state_name",
+                "distance_walked": "distance_walked",
+                "food_delivered": "food_delivered",
+            },
+        )
+        self.datacollector.collect(self)
+
+    # ------------------------------------------------------------------ construction
+
+    @classmethod
+    def from_scenario(cls, scenario: Any, **overrides: Any) -> ColonyModel:
+        """A model with every setting of a `colony.scenario.Scenario` (keyword overrides win)."""
+        return cls(**{**scenario_kwargs(scenario), **overrides})
+
+    @staticmethod
+    def _terrain(terrain: Any, terrain_seed: int | None, seed: int | None) -> Terrain:
+        tseed = terrain_seed if terrain_seed is not None else (seed if seed is not None else 0)
+        if isinstance(terrain, Terrain):
+            return terrain
+        if terrain is None or isinstance(terrain, TerrainParams):
+            return make_terrain(terrain, int(tseed))
+        if hasattr(terrain, "terrain") and hasattr(terrain, "run"):  # a Scenario
+            s = terrain_seed if terrain_seed is not None else terrain.run.seed
+            return make_terrain(terrain.terrain, int(s))
+        raise TypeError(f"terrain: a Terrain, TerrainParams or scenario (got {type(terrain)})")
+
+    # ------------------------------------------------------------------ one step
+
+    def step(self) -> None:
+        """One step of the colony (see the module docstring)."""
+        self.food.regrow()
+        for i in self.rng.permutation(self.n_foragers).tolist():
+            self.foragers[i].step()
+        self._share()
+        self._positions.append(self._current_positions())
+        for trip in self.trips[self._trips_seen :]:
+            ratio = trip.return_ratio
+            if math.isfinite(ratio):
+                self._ratio_sum += ratio
+                self._ratio_n += 1
+        self._trips_seen = len(self.trips)
+        done = self.steps >= self.max_steps or self.all_delivered or self.all_idle
+        if done or self.steps - self._cov_step >= self.coverage_every:
+            self._update_coverage()
+        self.datacollector.collect(self)
+        if done:
+            self.running = False
+
+    def nest_group(self) -> list[Forager]:
+        """The foragers at the nest now: within ``nest_radius`` of it, in creation order."""
+        nx, ny = self.nest
+        r = self.nest_radius
+        out = []
+        for f in self.foragers:
+            p = f.navigator.position
+            if math.hypot(float(p[0]) - nx, float(p[1]) - ny) <= r:
+                out.append(f)
+        return out
+
+    def _share(self) -> None:
+        # Foragers share when the group at the nest changes (someone arrives or leaves): members
+        # that stay together learn nothing from sharing again.
+        group = self.nest_group()
+        key = tuple(int(f.unique_id) for f in group)
+        if key != self._nest_group:
+            share_at_nest(group, self.sharing)
+        self._nest_group = key
+
+    def _current_positions(self) -> np.ndarray:
+        out = np.empty((self.n_foragers, 2))
+        for i, f in enumerate(self.foragers):
+            out[i] = f.navigator.position
+        return out
+
+    def _update_coverage(self) -> None:
+        groups: list[tuple[np.ndarray, np.ndarray | None]] = []
+        track = None
+        for i, f in enumerate(self.foragers):
+            memory = f.navigator.memory
+            if memory is not None:
+                caps = memory.capsules
+                groups.append((np.asarray(caps[self._cov_rows[i] :]), memory.open_capsule))
+                self._cov_rows[i] = len(caps)
+            else:
+                if track is None:
+                    track = np.stack(self._positions[self._cov_step :])
+                pts = track[:, i]
+                if len(pts) == 1:
+                    pts = np.concatenate([pts, pts])
+                r = np.full((len(pts) - 1, 1), self.view_radius)
+                groups.append((np.concatenate([pts[:-1], pts[1:], r], axis=1), None))
+        self.coverage_tracker.add_groups(groups)
+        self.coverage_tracker.measure()
+        self._cov_step = self.steps
+
+    # ------------------------------------------------------------------ reporters
+
+    @property
+    def food_carried(self) -> int:
+        """Units carried by foragers now."""
+        return sum(f.carrying for f in self.foragers)
+
+    @property
+    def all_delivered(self) -> bool:
+        """Nothing left on the patches or carried, and nothing regrows."""
+        return not self.food.regrows and self.food.remaining == 0 and self.food_carried == 0
+
+    @property
+    def all_idle(self) -> bool:
+        """Every forager idle (nothing left for the colony to do)."""
+        return all(f.state is ForagerState.IDLE for f in self.foragers)
+
+    @property
+    def coverage(self) -> float:
+        """Coverage at the last update."""
+        return self.coverage_tracker.value
+
+    @property
+    def distance_walked(self) -> float:
+        """Distance walked by the whole colony."""
+        return float(sum(f.distance_walked for f in self.foragers))
+
+    @property
+    def mean_return_ratio(self) -> float:
+        """Mean over completed trips of return length / true optimum (NaN before any trip)."""
+        return self._ratio_sum / self._ratio_n if self._ratio_n else math.nan
+
+    @property
+    def food_per_distance(self) -> float:
+        """Food delivered per unit of distance walked."""
+        return food_per_distance(self.food_delivered, self.distance_walked)
+
+    @property
+    def food_per_forager_step(self) -> float:
+        """Food delivered per forager-step."""
+        return food_per_forager_step(self.food_delivered, self.n_foragers, self.steps)
+
+    def count_state(self, state: ForagerState) -> int:
+        """Number of foragers in a state."""
+        return sum(1 for f in self.foragers if f.state is state)
+
+    @property
+    def trajectories(self) -> np.ndarray:
+        """``(steps + 1, foragers, 2)`` every forager's position after every step (0: start)."""
+        return np.stack(self._positions)
+
+    def geojson_features(self) -> list[dict[str, Any]]:
+        """GeoJSON features of the nest and the patches, for `Terrain.to_geojson`."""
+        nest = {
+            "type": "Feature",
+            "properties": {"kind": "nest"},
+            "geometry": {"type": "Point", "coordinates": list(self.nest)},
+        }
+        return [nest, *self.food.features()]
+
+
+def scenario_kwargs(scenario: Any) -> dict[str, Any]:
+    """`ColonyModel` keyword arguments from a scenario's tables."""
+    colony, food, run = scenario.colony, scenario.food, scenario.run
+    return {
+        "foragers": colony.foragers,
+        "speed": colony.speed,
+        "view_radius": colony.view_radius,
+        "strategy": colony.strategy,
+        "sharing": colony.sharing,
+        "capacity": colony.capacity,
+        "replan": colony.replan,
+        "nest": colony.nest,
+        "nest_radius": colony.nest_radius,
+        "food_patches": food.patches,
+        "food_quantity": food.quantity,
+        "food_placement": food.placement,
+        "food_positions": food.positions,
+        "food_min_distance": food.min_distance,
+        "regrowth": food.regrowth,
+        "terrain": scenario.terrain,
+        "terrain_seed": run.seed,
+        "max_steps": run.steps,
+        "seed": run.seed,
+    }
+
+
+def _check_args(
+    foragers,
+    speed,
+    view_radius,
+    strategy,
+    sharing,
+    capacity,
+    replan,
+    quantity,
+    placement,
+    regrowth,
+    max_steps,
+    coverage_every,
+) -> None:
+    problems = []
+
+    def need(ok: bool, msg: str) -> None:
+        if not ok:
+            problems.append(msg)
+
+    need(isinstance(foragers, int | np.integer) and foragers >= 1, f"foragers: >= 1 ({foragers!r})")
+    need(speed > 0 and math.isfinite(speed), f"speed: a positive number ({speed!r})")
+    need(view_radius > speed, f"view_radius: must be above speed ({view_radius!r} <= {speed!r})")
+    need(strategy in STRATEGIES, f"strategy: one of {sorted(STRATEGIES)} ({strategy!r})")
+    need(sharing in SHARING, f"sharing: one of {list(SHARING)} ({sharing!r})")
+    need(int(capacity) >= 1, f"capacity: >= 1 ({capacity!r})")
+    need(replan in REPLANS, f"replan: one of {list(REPLANS)} ({replan!r})")
+    need(int(quantity) >= 1, f"food_quantity: >= 1 ({quantity!r})")
+    need(placement in PLACEMENTS, f"food_placement: one of {list(PLACEMENTS)} ({placement!r})")
+    need(regrowth >= 0, f"regrowth: >= 0 ({regrowth!r})")
+    need(int(max_steps) >= 1, f"max_steps: >= 1 ({max_steps!r})")
+    need(int(coverage_every) >= 1, f"coverage_every: >= 1 ({coverage_every!r})")
+    if problems:
+        raise ValueError("; ".join(problems))
