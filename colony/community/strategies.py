@@ -882,7 +882,10 @@ class ExplorerStrategy:
         points = self.rng.random((self.GOAL_DRAWS, 2)) * size
         fresh = ~self.memory.covers_points(points) & ~self.terrain.contains_points(points)
         if fresh.any():
-            goal = points[int(np.argmax(fresh))]
+            # The nearest of the draws: random, so foragers spread, but near, so little is
+            # walked through ground already known.
+            near = np.hypot(*(points - self._x.position).T)
+            goal = points[int(np.argmin(np.where(fresh, near, np.inf)))]
             self._x.go_to((float(goal[0]), float(goal[1])))
             return
         self._roaming = False

@@ -90,7 +90,7 @@ def test_bad_arguments_are_refused():
         ColonyModel(strategy="ants")
 
 
-@pytest.mark.parametrize("strategy", BUILT_IN)
+@pytest.mark.parametrize("strategy", [*BUILT_IN, "explorer"])
 @pytest.mark.parametrize("seed", [0, 1])
 def test_trips_steps_and_food_keep_their_promises(strategy, seed):
     model = run(strategy=strategy, seed=seed, regrowth=0.05 if seed else 0.0, sharing="patches")
@@ -184,10 +184,11 @@ def test_coverage_without_memories_is_the_trajectories_swept_by_the_view():
 
 
 @pytest.mark.slow
-def test_omniscient_is_the_most_efficient_on_quickstart():
+def test_explorer_beats_random_and_omniscient_bounds_all_on_quickstart():
+    """Food per distance over 5 seeds (issue 6): explorer > random; omniscient bounds them all."""
     scenario = load_scenario("scenarios/quickstart.toml")
     efficiency = {}
-    for strategy in BUILT_IN:
+    for strategy in (*BUILT_IN, "explorer"):
         food = distance = 0.0
         for seed in range(5):
             model = ColonyModel.from_scenario(
@@ -197,5 +198,6 @@ def test_omniscient_is_the_most_efficient_on_quickstart():
             food += model.food_delivered
             distance += model.distance_walked
         efficiency[strategy] = food / distance
-    assert efficiency["omniscient"] >= efficiency["random"]
-    assert efficiency["omniscient"] >= efficiency["bug2"]
+    assert efficiency["explorer"] > efficiency["random"]
+    for other in ("explorer", "random", "bug2"):
+        assert efficiency["omniscient"] >= efficiency[other]
