@@ -13,13 +13,21 @@ import sys
 import time
 from collections.abc import Callable
 
-from benchmarks import Table, format_table, memory_bench, rows_section, terrain_bench
+from benchmarks import (
+    Table,
+    explorer_bench,
+    format_table,
+    memory_bench,
+    rows_section,
+    terrain_bench,
+)
 
 SECTIONS: dict[str, Callable[[bool], list[Table]]] = {
     "collision": terrain_bench.collision_section,
     "visibility": terrain_bench.visibility_section,
     "shortest-path": terrain_bench.shortest_path_section,
     "memory": rows_section("Explorer memory (TerrainMemory.update, bytes held)", memory_bench.run),
+    "explorer": rows_section("Explorer (out/return ratios, cost per step)", explorer_bench.run),
 }
 
 

@@ -12,6 +12,8 @@
   Dijkstra), and the rest (the straight-sight test, the next-to-last checks, edge following, the
   free-step test, bookkeeping); plans per trip;
 - the common step (straight for the goal through open terrain, nothing new in view);
+- `Explorer.explore` over a small terrain: µs per step in the first and last quarter of the walk
+  (does the cost grow as the memory fills with capsules and nodes?);
 - Dijkstra on the final link graphs, networkx ``bidirectional_dijkstra`` (used) against
   ``scipy.sparse.csgraph.dijkstra`` with the CSR built per query.
 
@@ -114,6 +116,33 @@ def _common_step(n: int = 3000) -> float:
     return (time.perf_counter() - t) / n * 1e6
 
 
+def _explore_quarters() -> tuple[float, float, int, int]:
+    """`Explorer.explore` on a generated 300 x 300 terrain (view radius 6): mean µs per step in
+    the first and the last quarter of the walk (flat as the memory fills?), steps, capsules."""
+    params = TerrainParams(
+        width=300.0, height=300.0, circles=14, min_diameter=20.0, max_diameter=60.0,
+        min_gap=6.0, penetration=8.0, max_failures=100,
+    )  # fmt: skip
+    terrain = generate_terrain(params, 0)
+    _ = terrain.visibility, terrain.grid
+    ex = Explorer(terrain, (150.0, 150.0) if not terrain.contains((150.0, 150.0)) else (5.0, 5.0),
+                  speed=SPEED, view_radius=6.0)  # fmt: skip
+    ex.explore()
+    times = []
+    clock = time.perf_counter
+    while ex.status is ExplorerStatus.MOVING and ex.steps < 20_000:
+        t = clock()
+        ex.step()
+        times.append(clock() - t)
+    q = max(1, len(times) // 4)
+    return (
+        float(np.mean(times[:q]) * 1e6),
+        float(np.mean(times[-q:]) * 1e6),
+        len(times),
+        len(ex.memory.capsules),
+    )
+
+
 def _dijkstra_compare(graphs: list[nx.Graph], queries: int = 20) -> tuple[float, float, int]:
     """Mean ms per query: networkx bidirectional vs scipy csgraph (CSR built per query)."""
     rng = np.random.default_rng(0)
@@ -172,6 +201,13 @@ def run() -> list[tuple[str, str]]:
         )
         rows.append((f"{label}: plans per trip out and home", f"{np.mean(r['plans']):.1f}"))
     rows.append(("common step (straight, open terrain): µs", f"{_common_step():.1f}"))
+    first, last, steps, caps = _explore_quarters()
+    rows.append(
+        (
+            f"explore 300 x 300, R = 6 ({steps} steps, {caps} capsules): µs per step",
+            f"first quarter {first:.1f}, last quarter {last:.1f}",
+        )
+    )
     t_nx, t_sp, size = _dijkstra_compare(graphs)
     rows.append(
         (

@@ -291,27 +291,6 @@ def _cmd_run(args: argparse.Namespace) -> int:
 # ---------------------------------------------------------------------- colony explore
 
 
-def _free_near_centre(terrain: Any) -> tuple[float, float]:
-    """The free point nearest to the terrain's centre on a fine lattice (the default start)."""
-    import numpy as np
-
-    cx, cy = terrain.width / 2.0, terrain.height / 2.0
-    step = max(terrain.width, terrain.height) / 400.0
-    for k in range(0, 401):
-        span = range(-k, k + 1)
-        ring = [(i, j) for i in span for j in span if max(abs(i), abs(j)) == k]
-        pts = np.array([(cx + i * step, cy + j * step) for i, j in ring])
-        pts = pts[(pts[:, 0] >= 0) & (pts[:, 0] <= terrain.width)]
-        pts = pts[(pts[:, 1] >= 0) & (pts[:, 1] <= terrain.height)]
-        if len(pts) == 0:
-            continue
-        free = pts[~np.asarray(terrain.contains_points(pts), dtype=bool)]
-        if len(free):
-            best = free[np.argmin(np.hypot(free[:, 0] - cx, free[:, 1] - cy))]
-            return (float(best[0]), float(best[1]))
-    return (cx, cy)
-
-
 def _cmd_explore(args: argparse.Namespace) -> int:
     """One explorer from the start to the goal and back home, drawn as the paper's figure 17."""
     from colony.explorer import Explorer, ExplorerStatus
@@ -330,8 +309,27 @@ def _cmd_explore(args: argparse.Namespace) -> int:
     if problems:
         return _fail(problems)
     terrain = generate_terrain(scenario.terrain, scenario.run.seed)
+
+    def free_near_centre() -> tuple[float, float]:
+        """The free point nearest to the terrain's centre on a fine lattice (default start)."""
+        import numpy as np
+
+        cx, cy = terrain.width / 2.0, terrain.height / 2.0
+        step = max(terrain.width, terrain.height) / 400.0
+        for k in range(401):
+            span = range(-k, k + 1)
+            ring = [(i, j) for i in span for j in span if max(abs(i), abs(j)) == k]
+            pts = np.array([(cx + i * step, cy + j * step) for i, j in ring])
+            pts = pts[(pts[:, 0] >= 0) & (pts[:, 0] <= terrain.width)]
+            pts = pts[(pts[:, 1] >= 0) & (pts[:, 1] <= terrain.height)]
+            free = pts[~np.asarray(terrain.contains_points(pts), dtype=bool)] if len(pts) else pts
+            if len(free):
+                best = free[np.argmin(np.hypot(free[:, 0] - cx, free[:, 1] - cy))]
+                return (float(best[0]), float(best[1]))
+        return (cx, cy)
+
     goal = (float(args.goal[0]), float(args.goal[1]))
-    start = _free_near_centre(terrain) if args.start is None else tuple(map(float, args.start))
+    start = free_near_centre() if args.start is None else tuple(map(float, args.start))
     size = f"[0, {terrain.width:g}] x [0, {terrain.height:g}]"
     if not all(math.isfinite(c) for c in (*start, *goal)):
         problems.append("--start/--goal: coordinates must be finite numbers")

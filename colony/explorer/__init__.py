@@ -1,7 +1,7 @@
 """The explorer: its memory of the terrain (the paper's POT), links, path manager, decisions."""
 
 from colony.explorer.explorer import Event, Explorer, ExplorerStatus, Frontier
-from colony.explorer.links import LinkGraph, LinkState
+from colony.explorer.links import LinkGraph, LinkState, link_graph
 from colony.explorer.memory import (
     Chain,
     CutNode,
@@ -28,4 +28,5 @@ __all__ = [
     "Plan",
     "SegmentCoverage",
     "TerrainMemory",
+    "link_graph",
 ]

@@ -86,6 +86,7 @@ from __future__ import annotations
 
 import math
 import time
+import weakref
 from enum import Enum
 from typing import TYPE_CHECKING, Any, NamedTuple
 
@@ -136,15 +137,24 @@ class Event(NamedTuple):
     detail: Any = None
 
 
+_LATTICES: weakref.WeakKeyDictionary[
+    Any, dict[tuple[int, int], tuple[np.ndarray, list[list[float]]]]
+] = weakref.WeakKeyDictionary()
+
+
 class Frontier:
     """The lattice of points `Explorer.explore` visits (see the module docstring).
+
+    The lattice is terrain-sized, so it is made only when an explorer explores or searches; its
+    points are shared by every explorer of the terrain (same spacing), and each explorer keeps
+    one byte per point.
 
     Args:
         terrain: The terrain.
         spacing: Lattice spacing (the view radius).
 
     Attributes:
-        points: ``(k, 2)`` the lattice points (cell centres).
+        points: ``(k, 2)`` the lattice points (cell centres; shared, read-only).
         open: ``(k,)`` whether each point is still to be explored.
     """
 
@@ -154,43 +164,68 @@ class Frontier:
         ny_ = max(1, math.ceil(terrain.height / spacing))
         self._nx, self._ny = nx_, ny_
         self._cw, self._ch = terrain.width / nx_, terrain.height / ny_
-        xs = (np.arange(nx_) + 0.5) * self._cw
-        ys = (np.arange(ny_) + 0.5) * self._ch
-        gx, gy = np.meshgrid(xs, ys)  # row-major: index = iy * nx + ix
-        self.points = np.stack([gx.ravel(), gy.ravel()], axis=1)
-        self.open = np.ones(len(self.points), dtype=bool)
+        key = (nx_, ny_)
+        shared = _LATTICES.setdefault(terrain, {})
+        got = shared.get(key)
+        if got is None:  # the points are shared by every explorer of the terrain
+            xs = (np.arange(nx_) + 0.5) * self._cw
+            ys = (np.arange(ny_) + 0.5) * self._ch
+            gx, gy = np.meshgrid(xs, ys)  # row-major: index = iy * nx + ix
+            points = np.stack([gx.ravel(), gy.ravel()], axis=1)
+            points.setflags(write=False)
+            got = (points, points.tolist())
+            shared[key] = got
+        self.points, self._xy = got
+        # One byte per point per explorer, seen both ways: bytes for the scalar marking loop,
+        # a numpy view for the vectorised queries.
+        self._open_b = bytearray(b"\x01") * len(self.points)
+        self.open = np.frombuffer(self._open_b, dtype=np.bool_)
+        self._open_marked: tuple[float, float, float, float] | None = None
         self._caps = 0
         self._n_full = 0
         self._closed: set[int] = set()
 
-    def _mark(self, caps: np.ndarray) -> None:
-        for ax, ay, bx, by, r in caps.tolist():
-            x0 = max(0, math.floor((min(ax, bx) - r) / self._cw - 0.5))
-            x1 = min(self._nx - 1, math.ceil((max(ax, bx) + r) / self._cw - 0.5))
-            y0 = max(0, math.floor((min(ay, by) - r) / self._ch - 0.5))
-            y1 = min(self._ny - 1, math.ceil((max(ay, by) + r) / self._ch - 0.5))
-            if x0 > x1 or y0 > y1:
-                continue
-            idx = (np.arange(y0, y1 + 1)[:, None] * self._nx + np.arange(x0, x1 + 1)).ravel()
-            idx = idx[self.open[idx]]
-            if idx.size == 0:
-                continue
-            p = self.points[idx]
-            d = np.array([bx - ax, by - ay])
-            dd = float(d @ d)
-            t = np.zeros(len(p)) if dd == 0.0 else np.clip((p - (ax, ay)) @ d / dd, 0.0, 1.0)
-            e = p - (np.array([ax, ay]) + t[:, None] * d)
-            self.open[idx[np.einsum("ij,ij->i", e, e) <= r * r]] = False
+    def _mark(self, caps: list[list[float]]) -> None:
+        """Close the open points inside the capsules (few points each: plain Python)."""
+        nx_, cw, ch = self._nx, self._cw, self._ch
+        open_, pts = self._open_b, self._xy
+        for ax, ay, bx, by, r in caps:
+            x0 = max(0, math.floor((min(ax, bx) - r) / cw - 0.5))
+            x1 = min(nx_ - 1, math.ceil((max(ax, bx) + r) / cw - 0.5))
+            y0 = max(0, math.floor((min(ay, by) - r) / ch - 0.5))
+            y1 = min(self._ny - 1, math.ceil((max(ay, by) + r) / ch - 0.5))
+            dx, dy = bx - ax, by - ay
+            dd = dx * dx + dy * dy
+            rr = r * r
+            for row in range(y0, y1 + 1):
+                for i in range(row * nx_ + x0, row * nx_ + x1 + 1):
+                    if not open_[i]:
+                        continue
+                    px, py = pts[i]
+                    t = 0.0 if dd == 0.0 else ((px - ax) * dx + (py - ay) * dy) / dd
+                    t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+                    ex, ey = px - ax - t * dx, py - ay - t * dy
+                    if ex * ex + ey * ey <= rr:
+                        open_[i] = False
 
     def update(self, memory: TerrainMemory) -> None:
         """Close the points now inside the explored area, or inside fully known obstacles."""
         caps = memory.capsules
         if self._caps < len(caps):
-            self._mark(caps[self._caps :])
+            rows = caps[self._caps :].tolist()
+            # A closed capsule that is the open one already marked needs no second look.
+            self._mark([c for c in rows if (c[0], c[1], c[2], c[3]) != self._open_marked])
             self._caps = len(caps)
         oc = memory.open_capsule
         if oc is not None:
-            self._mark(oc.reshape(1, 5))
+            ax, ay, bx, by, r = oc.tolist()
+            start = self._open_marked
+            if start is not None and (start[0], start[1]) == (ax, ay):
+                # The open capsule only grew along its line: the new part is from its old end.
+                self._mark([[start[2], start[3], bx, by, r]])
+            else:
+                self._mark([[ax, ay, bx, by, r]])
+            self._open_marked = (ax, ay, bx, by)
         terrain = self.terrain
         full = memory.fully_explored_edges()
         if len(full) != self._n_full:
@@ -253,8 +288,10 @@ class Explorer:
         status: `ExplorerStatus`.
         events: `Event` list (read and clear at will).
         steps: Steps taken.
-        timers: Seconds spent per part: ``memory`` (updates), ``links``, ``planning`` (plans,
-            links excluded), ``step`` (whole steps).
+        timers: Seconds spent: ``memory`` (`TerrainMemory.update`), ``planning`` (the path
+            manager's answers: plans with their link updates, checks, edge following; and
+            known-path queries), ``links`` (link updates of known-path queries), ``step`` (whole
+            steps). All link updates: ``links.stats["seconds"]``.
     """
 
     def __init__(
@@ -390,8 +427,14 @@ class Explorer:
             return self.path_manager.start_links(p)
         return self.links.end_links(p, near=self.view_radius)
 
-    def _direct(self, a: tuple[float, float], b: tuple[float, float]) -> float | None:
-        """Length of segment a-b if it passes both link tests, else None."""
+    def direct_link(self, a: Any, b: Any) -> float | None:
+        """Length of segment a-b if it passes both link tests (free, explored), else None.
+
+        With `link_graph` and `end_links`, what `known_shortest_path` searches: the direct
+        segment between the two temporary nodes.
+        """
+        a = (float(a[0]), float(a[1]))
+        b = (float(b[0]), float(b[1]))
         seg = np.array([[a[0], a[1], b[0], b[1]]])
         covered, _ = coverage_of_segments(seg, self.memory.all_capsules())
         if covered[0] and self.terrain.is_free(a, b):
@@ -414,7 +457,7 @@ class Explorer:
         clock = time.perf_counter()
         start = self.end_links(pa)
         goal = self.end_links(pb)
-        direct = self._direct(pa, pb)
+        direct = self.direct_link(pa, pb)
         length, nodes = shortest_verified(self.links, start, goal, direct)
         self.timers["planning"] += time.perf_counter() - clock
         if not nodes:

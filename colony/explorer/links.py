@@ -75,17 +75,28 @@ from typing import TYPE_CHECKING, Any
 import networkx as nx
 import numpy as np
 
+from colony.geometry.csr import expand_ranges
 from colony.geometry.intervals import TOL, Pairs, normalize
 from colony.geometry.primitives import orient2d_scalar
+from colony.geometry.raster import Lattice, supercover_many
 from colony.terrain.tangent import enters_interior
 
 if TYPE_CHECKING:
     from colony.explorer.memory import TerrainMemory
 
-__all__ = ["LinkGraph", "LinkState", "coverage_of_segments", "cut_point", "pair_params"]
+__all__ = [
+    "LinkGraph",
+    "LinkState",
+    "coverage_of_segments",
+    "cut_point",
+    "link_graph",
+    "pair_params",
+]
 
 # Most (segment, capsule) box tests evaluated in one numpy pass.
 _BOX_CHUNK = 1 << 20
+# Above this many capsules to test, candidates come from the capsule index, not box tests.
+_INDEX_FROM = 64
 
 
 class LinkState(IntEnum):
@@ -227,7 +238,10 @@ def _merge(
 
 
 def coverage_of_segments(
-    seg: np.ndarray, capsules: np.ndarray, prior: list[Pairs] | None = None
+    seg: np.ndarray,
+    capsules: np.ndarray,
+    prior: list[Pairs] | None = None,
+    pairs: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, list[Pairs]]:
     """Test (b) for many segments at once: which lie wholly inside the union of the capsules.
 
@@ -235,6 +249,8 @@ def coverage_of_segments(
         seg: ``(k, 4)`` segments ``(ax, ay, bx, by)``.
         capsules: ``(m, 5)`` capsules.
         prior: Per segment, stretches already known to be covered (or None).
+        pairs: ``(segment row, capsule row)`` of the pairs to intersect (a superset of those that
+            meet, e.g. from a spatial index); default: every pair whose bounding boxes meet.
 
     Returns:
         ``(covered, stretches)``: ``(k,)`` bool, and per segment its covered stretches (the
@@ -245,7 +261,7 @@ def coverage_of_segments(
     covered = np.zeros(k, dtype=bool)
     if k == 0:
         return covered, stretches
-    si, ci = _box_pairs(seg, capsules)
+    si, ci = _box_pairs(seg, capsules) if pairs is None else pairs
     own_l: list[np.ndarray] = []
     lo_l: list[np.ndarray] = []
     hi_l: list[np.ndarray] = []
@@ -281,6 +297,78 @@ def coverage_of_segments(
             a0, a1 = bounds[n_], bounds[n_ + 1]
             stretches[s] = tuple(zip(lo_list[a0:a1], hi_list[a0:a1], strict=True))
     return covered, stretches
+
+
+class _CapsuleIndex:
+    """A coarse uniform grid listing, per cell, the capsules whose bounding box meets it (sparse).
+
+    Test (b) for a fresh segment (a temporary node's link, a new candidate) needs the capsules
+    the segment can meet; with many capsules (a long walk, merged maps) testing every capsule's
+    box costs segments x capsules. A capsule meeting the segment meets it at a point of some
+    cell the segment passes through, and it is listed in that cell, so the capsules of the cells
+    along the segment (its supercover on this grid, `colony.geometry.raster.supercover_many`)
+    are all the candidates. Cells are about two view radii wide (at least 1/256 of the terrain).
+    """
+
+    def __init__(self, width: float, height: float, radius: float) -> None:
+        cell = max(2.0 * radius, max(width, height) / 256.0)
+        self.ncols = max(1, min(512, math.ceil(width / cell)))
+        self.nrows = max(1, min(512, math.ceil(height / cell)))
+        self.lattice = Lattice.uniform(width, height, self.ncols, self.nrows)
+        self._cw = width / self.ncols
+        self._ch = height / self.nrows
+        self._pad = 1e-9 * max(1.0, width, height)
+        self._cells: list[np.ndarray] = []
+        self._caps: list[np.ndarray] = []
+        self.n = 0
+        self._csr: tuple[np.ndarray, np.ndarray] | None = None
+
+    def add(self, caps: np.ndarray) -> None:
+        """Index the next capsules (their ids follow the ones indexed so far)."""
+        if len(caps) == 0:
+            return
+        r = caps[:, 4] + self._pad  # a hair wider: rounding never drops a cell the box meets
+        lo_x = np.minimum(caps[:, 0], caps[:, 2]) - r
+        hi_x = np.maximum(caps[:, 0], caps[:, 2]) + r
+        lo_y = np.minimum(caps[:, 1], caps[:, 3]) - r
+        hi_y = np.maximum(caps[:, 1], caps[:, 3]) + r
+        c0 = np.clip(np.floor(lo_x / self._cw), 0, self.ncols - 1).astype(np.int64)
+        c1 = np.clip(np.floor(hi_x / self._cw), 0, self.ncols - 1).astype(np.int64)
+        r0 = np.clip(np.floor(lo_y / self._ch), 0, self.nrows - 1).astype(np.int64)
+        r1 = np.clip(np.floor(hi_y / self._ch), 0, self.nrows - 1).astype(np.int64)
+        nc = c1 - c0 + 1
+        box, local = expand_ranges(np.zeros_like(nc), nc * (r1 - r0 + 1))
+        cells = (r0[box] + local // nc[box]) * self.ncols + c0[box] + local % nc[box]
+        self._cells.append(cells)
+        self._caps.append(box + self.n)
+        self.n += len(caps)
+        self._csr = None
+
+    def _table(self) -> tuple[np.ndarray, np.ndarray]:
+        """The ``(cell, capsule)`` entries sorted by cell (sparse: no table of all cells)."""
+        if self._csr is None:
+            cells = np.concatenate(self._cells) if self._cells else np.zeros(0, np.int64)
+            caps = np.concatenate(self._caps) if self._caps else np.zeros(0, np.int64)
+            order = np.argsort(cells, kind="stable")
+            self._cells, self._caps = [cells[order]], [caps[order]]
+            self._csr = (self._cells[0], self._caps[0])
+        return self._csr
+
+    def pairs(self, seg: np.ndarray, first: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """``(segment row, capsule id)`` of the indexed capsules (ids >= ``first``) each segment
+        may meet, without repeats."""
+        if len(seg) == 0 or self.n <= first:
+            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+        cells, caps = self._table()
+        sc, col, row = supercover_many(seg[:, 0:2], seg[:, 2:4], self.lattice)
+        query = row * self.ncols + col
+        lo = np.searchsorted(cells, query, side="left")
+        hi = np.searchsorted(cells, query, side="right")
+        owner, pos = expand_ranges(lo, hi - lo)
+        si, cap = sc[owner], caps[pos]
+        keep = cap >= first
+        key = np.unique(si[keep] * self.n + cap[keep])
+        return key // self.n, key % self.n
 
 
 # ---------------------------------------------------------------------- cut node points
@@ -384,6 +472,7 @@ class LinkGraph:
         self._of_cut: dict[int, set[tuple[int, int]]] = {}
         self._failed: set[tuple[int, int]] = set()  # vertex pairs whose test (a) failed (none)
         self._unverified: set[tuple[int, int]] = set()  # trail links not checked yet
+        self._index: _CapsuleIndex | None = None
         self._seen_key: tuple[Any, ...] | None = None
         self.stats: dict[str, float] = {
             "updates": 0,
@@ -602,6 +691,40 @@ class LinkGraph:
             self._g.add_node(t)
         return t
 
+    def _index_capsules(self, caps: np.ndarray) -> _CapsuleIndex | None:
+        """The capsule index, brought up to date (None while there are no closed capsules)."""
+        if len(caps) == 0:
+            return None
+        if self._index is None:
+            t = self.terrain
+            self._index = _CapsuleIndex(float(t.width), float(t.height), float(caps[0, 4]))
+        if self._index.n < len(caps):
+            self._index.add(caps[self._index.n :])
+        return self._index
+
+    def _pairs(
+        self, seg: np.ndarray, caps: np.ndarray, first: int, oc: np.ndarray | None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Capsules each segment may meet: closed ones from ``first`` on (index or boxes), and
+        the open capsule (as the last row of the returned capsule array)."""
+        rows_l, cols_l = [], []
+        if len(caps) - first > _INDEX_FROM:
+            index = self._index_capsules(caps)
+            assert index is not None
+            si, ci = index.pairs(seg, first)
+        else:
+            si, ci = _box_pairs(seg, caps[first:])
+            ci = ci + first
+        rows_l.append(si)
+        cols_l.append(ci)
+        allcaps = caps
+        if oc is not None:
+            allcaps = np.concatenate([caps, oc.reshape(1, 5)])
+            so, _ = _box_pairs(seg, oc.reshape(1, 5))
+            rows_l.append(so)
+            cols_l.append(np.full(len(so), len(caps), dtype=np.int64))
+        return np.concatenate(rows_l), np.concatenate(cols_l), allcaps
+
     def _sync_trail(self, caps: np.ndarray) -> None:
         if self._trail_caps >= len(caps):
             return
@@ -716,29 +839,39 @@ class LinkGraph:
         for t0 in np.unique(tested).tolist():
             rows = slots[tested == t0]
             if t0 < n_caps:
-                done.extend(self._cover_rows(rows, caps[t0:], store=True))
+                done.extend(self._cover_rows(rows, caps, t0, None, store=True))
         self._tested[slots] = n_caps
         if oc is not None:
             rest = np.array([s for s in slots.tolist() if self._keys[s] is not None], np.int64)
-            done.extend(self._cover_rows(rest, oc.reshape(1, 5), store=False))
+            # The open capsule grows: its stretches are not stored (tested again next time).
+            done.extend(self._cover_rows(rest, caps, n_caps, oc, store=False))
         if done:
             self._promote(sorted(set(done)))
 
-    def _cover_rows(self, rows: np.ndarray, caps: np.ndarray, *, store: bool) -> list[int]:
-        """Cover candidate slots ``rows`` with ``caps``; returns the slots now wholly covered."""
-        if rows.size == 0 or len(caps) == 0:
+    def _cover_rows(
+        self,
+        rows: np.ndarray,
+        caps: np.ndarray,
+        first: int,
+        oc: np.ndarray | None,
+        *,
+        store: bool,
+    ) -> list[int]:
+        """Cover candidate slots ``rows`` with the capsules from ``first`` on (and ``oc``);
+        returns the slots now wholly covered."""
+        if rows.size == 0:
             return []
         seg = self._seg[rows]
         self.stats["candidates_tested"] += len(rows)
-        prior = [self._cov[s] for s in rows.tolist()]
-        si, _ = _box_pairs(seg, caps)
+        si, ci, allcaps = self._pairs(seg, caps, first, oc)
         self.stats["capsule_pairs"] += len(si)
         if si.size == 0:
             return []
-        hit = np.unique(si)
-        covered, stretches = coverage_of_segments(seg[hit], caps, [prior[i] for i in hit])
+        prior = [self._cov[s] for s in rows.tolist()]
+        covered, stretches = coverage_of_segments(seg, allcaps, prior, (si, ci))
         out = []
-        for k, s in enumerate(rows[hit].tolist()):
+        for k in np.unique(si).tolist():
+            s = int(rows[k])
             if covered[k]:
                 out.append(s)
             elif store:
@@ -812,8 +945,8 @@ class LinkGraph:
             return out
         seg = np.array([(p[0], p[1], *self._pos[c]) for c in cand])
         mem = self.memory
-        caps = mem.all_capsules()
-        covered, _ = coverage_of_segments(seg, caps)
+        si, ci, allcaps = self._pairs(seg, mem.capsules, 0, mem.open_capsule)
+        covered, _ = coverage_of_segments(seg, allcaps, None, (si, ci))
         idx = np.flatnonzero(covered)
         if idx.size == 0:
             return out
@@ -836,4 +969,17 @@ class LinkGraph:
         total += 200 * self._g.number_of_edges() + 150 * self._g.number_of_nodes()
         for c in self._cuts.values():
             total += 60 * len(c.column)
+        if self._index is not None:
+            total += sum(a.nbytes for a in (*self._index._cells, *self._index._caps))
         return int(total)
+
+
+def link_graph(memory: TerrainMemory) -> nx.Graph:
+    """The link graph of a memory, from scratch (`LinkGraph` then `LinkGraph.graph`).
+
+    The memory holds no links itself (they are the explorer's planning state, kept beside the
+    memory in `colony.explorer.Explorer`, whose ``link_graph()`` is the incremental version).
+    """
+    links = LinkGraph(memory)
+    links.update()
+    return links.graph()

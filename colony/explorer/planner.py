@@ -492,7 +492,6 @@ class Plan:
     pushing: tuple[int, float, int] | None = None
     follows: int = 0
     index: int = 0
-    edge: int = -1
 
     @property
     def last(self) -> int:
@@ -530,6 +529,7 @@ class PathManager:
         resumed: Re-activations that resumed the last plan.
         kept: Optional plans (eager mode) that did not replace the current plan (hysteresis).
         seconds: Time spent planning (links update included).
+        link_seconds: Of which in `LinkGraph.update`.
     """
 
     memory: TerrainMemory
@@ -558,7 +558,6 @@ class PathManager:
     _bad_start: set[tuple[tuple[float, float], int]] = field(default_factory=set)
     _cornered: set[int] = field(default_factory=set)
     _tangency: dict[int, bool] = field(default_factory=dict)
-    _reached_at: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         if self.replan not in REPLAN_POLICIES:
@@ -594,7 +593,7 @@ class PathManager:
         Call after the memory update of this step, when the goal is not in straight sight.
 
         Returns:
-            A point, or `NO_ROUTE` / `UNREACHABLE`.
+            A point, or `NO_ROUTE`, `UNREACHABLE` or `ROUND_CORNER` (see their docs).
         """
         p = (float(position[0]), float(position[1]))
         reason: str | None = None

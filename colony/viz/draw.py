@@ -304,7 +304,7 @@ def explorer_figure(
         ax.scatter([start[0]], [start[1]], s=40, facecolor="white", edgecolor="black", zorder=8)
     if goal is not None:
         ax.scatter([goal[0]], [goal[1]], s=50, marker="x", color="black", zorder=8)
-    if out_path is not None or back_path is not None:
+    if ax.get_legend_handles_labels()[0]:
         ax.legend(loc="upper right", fontsize=8)
     if title:
         ax.set_title(title, fontsize=10)

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 import shapely
 
-from colony.explorer import Event, Explorer, ExplorerStatus, TerrainMemory
+from colony.explorer import Event, Explorer, ExplorerStatus
 from colony.terrain import Terrain, TerrainParams, generate_terrain
 
 SQUARE = [(60.0, 60.0), (140.0, 60.0), (140.0, 140.0), (60.0, 140.0)]
@@ -211,7 +211,7 @@ def check_home(ex: Explorer, home) -> float:
     graph = ex.link_graph()
     start_links = ex.end_links(here)
     home_links = ex.end_links(home)
-    direct = ex._direct(here, tuple(map(float, home)))
+    direct = ex.direct_link(here, tuple(map(float, home)))
     g = graph.copy()
     g.add_weighted_edges_from(("S", u, w) for u, w in start_links.items())
     g.add_weighted_edges_from((u, "H", w) for u, w in home_links.items())
@@ -281,7 +281,6 @@ def test_a_memory_handed_over_is_continued():
 
 def test_a_memory_merged_while_under_way_is_used():
     """Sharing a map (`TerrainMemory.merge`) mid-trip: the explorer keeps going and arrives."""
-    terrain = Terrain.from_polygons([SQUARE, U_SHAPE], 400, 200) if False else None
     terrain = Terrain.from_polygons([SQUARE], 200, 200)
     scout = Explorer(terrain, (10.0, 100.0), speed=2.0, view_radius=20.0)
     scout.go_to((190.0, 100.0))
@@ -336,4 +335,24 @@ def test_every_step_is_free_along_edges_and_corners():
     assert ex.status is ExplorerStatus.REACHED
     assert all(terrain.is_free(a, b) for a, b in itertools.pairwise(path))
     assert steps_free(terrain, path)
-    assert isinstance(TerrainMemory, type)
+
+
+@pytest.mark.parametrize("ratio", RATIOS)
+def test_turning_points_make_the_capsules_the_legs_walked(ratio):
+    """A turning point is recorded whenever the direction changes: every position lies on the
+    spine of a capsule (the explored area is exactly the swept view), and the velocity returned
+    is the displacement."""
+    terrain = Terrain.from_polygons([SQUARE], 200, 200)
+    ex = Explorer(terrain, (100.0, 10.0), speed=SPEED, view_radius=SPEED * ratio)
+    ex.go_to((100.0, 190.0))
+    path = [ex.position]
+    while ex.status is ExplorerStatus.MOVING:
+        v = ex.step()
+        assert np.allclose(path[-1] + v, ex.position, atol=1e-12)
+        path.append(ex.position)
+    from colony.geometry.capsule import point_capsule_distance
+
+    caps = ex.memory.all_capsules()
+    assert len(caps) >= 3  # round the square: at least two turns
+    spine = point_capsule_distance(np.array(path), caps).min(axis=1)
+    assert spine.max() < 1e-9

@@ -120,3 +120,22 @@ def test_explore_missing_goal_is_a_usage_error(scenario, capsys):
     with pytest.raises(SystemExit) as exc:
         main(["explore", str(scenario)])
     assert exc.value.code == 2
+
+
+def test_explore_default_start_is_a_free_point_near_the_centre(scenario, tmp_path, capsys):
+    terrain = generate_terrain(load_scenario(scenario).terrain, 3)
+    goal = next(
+        (x, y)
+        for x, y in ((20.0, 20.0), (280.0, 20.0), (20.0, 280.0), (280.0, 280.0))
+        if not terrain.contains((x, y))
+    )
+    png = tmp_path / "a.png"
+    code = main(["explore", str(scenario), "--goal", str(goal[0]), str(goal[1]), "--png", str(png)])
+    out = capsys.readouterr().out
+    assert code == 0
+    m = re.search(r"start: ([0-9.]+) ([0-9.]+)", out)
+    assert m
+    start = (float(m.group(1)), float(m.group(2)))
+    assert not terrain.contains(start)
+    assert abs(start[0] - 150) <= 60 and abs(start[1] - 150) <= 60
+    assert "out length" in out

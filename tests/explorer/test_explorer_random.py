@@ -71,7 +71,7 @@ def trip(seed: int, ratio: float, replan: str) -> dict:
     g = ex.link_graph()
     g.add_weighted_edges_from(("S", u, w) for u, w in ex.end_links(here).items())
     g.add_weighted_edges_from((u, "H", w) for u, w in ex.end_links(home).items())
-    direct = ex._direct(here, home)
+    direct = ex.direct_link(here, home)
     if direct is not None:
         g.add_edge("S", "H", weight=direct)
     expect = nx.shortest_path_length(g, "S", "H", weight="weight")

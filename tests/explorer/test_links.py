@@ -271,3 +271,31 @@ def test_graph_is_a_networkx_graph_with_lengths():
     trail = links.trail_nodes
     assert len(trail) >= 2
     assert nx.has_path(g, trail[0], trail[-1])
+
+
+def test_incremental_links_equal_links_from_scratch():
+    """Updating the links now and then along a walk gives the same graph as building them once
+    at the end (`link_graph`): incrementality changes the cost, not the result."""
+    from colony.explorer.links import link_graph
+
+    terrain = generate_terrain(SMALL, 4)
+    memory = TerrainMemory(terrain)
+    links = LinkGraph(memory)
+    rng = np.random.default_rng(4)
+    p = np.array([150.0, 150.0])
+    while terrain.contains(p):
+        p = rng.uniform(20, 280, 2)
+    pts = [p]
+    for _ in range(10):
+        for _try in range(50):
+            q = pts[-1] + rng.normal(0, 40, 2)
+            if terrain.in_bounds(q) and terrain.is_free(pts[-1], q):
+                pts.append(q)
+                break
+    for k in range(1, len(pts)):
+        walk(terrain, memory, pts[k - 1 : k + 1], 40.0)
+        links.update()
+    incremental = links.graph()
+    scratch = link_graph(memory)
+    assert set(map(frozenset, incremental.edges())) == set(map(frozenset, scratch.edges()))
+    assert incremental.number_of_edges() > 20
