@@ -15,6 +15,7 @@ from collections.abc import Callable
 
 from benchmarks import (
     Table,
+    colony_bench,
     explorer_bench,
     format_table,
     memory_bench,
@@ -28,6 +29,7 @@ SECTIONS: dict[str, Callable[[bool], list[Table]]] = {
     "shortest-path": terrain_bench.shortest_path_section,
     "memory": rows_section("Explorer memory (TerrainMemory.update, bytes held)", memory_bench.run),
     "explorer": rows_section("Explorer (out/return ratios, cost per step)", explorer_bench.run),
+    "colony": rows_section("Colony: cost per forager-step vs Mesa's Boids", colony_bench.run),
 }
 
 

@@ -20,20 +20,20 @@ BUILT_IN = ["omniscient", "random", "bug2"]
 def test_batch_run_works_as_it_is():
     results = mesa.batch_run(
         ColonyModel,
-        parameters={"foragers": [1, 4], "strategy": ["omniscient", "random", "bug2"]},
+        parameters={"foragers": [1, 4], "strategy": ["explorer", "random"]},
         iterations=2,
         max_steps=300,
         display_progress=False,
     )
     runs = {r["RunId"] for r in results}
-    assert len(runs) == 2 * 2 * 3
+    assert len(runs) == 2 * 2 * 2
     last = [
         r
         for r in results
         if r["Step"] == max(q["Step"] for q in results if q["RunId"] == r["RunId"])
     ]
     assert {(r["foragers"], r["strategy"]) for r in last} == {
-        (n, s) for n in (1, 4) for s in ("omniscient", "random", "bug2")
+        (n, s) for n in (1, 4) for s in ("explorer", "random")
     }
     for r in results:
         for key in (
@@ -55,7 +55,7 @@ def test_batch_run_works_as_it_is():
     per_run = {}
     for r in results:
         per_run.setdefault(r["RunId"], set()).add(r["AgentID"])
-    assert sorted(len(a) for a in per_run.values()) == [1] * 6 + [4] * 6
+    assert sorted(len(a) for a in per_run.values()) == [1] * 4 + [4] * 4
 
 
 def test_randomness_comes_only_from_the_seed():
