@@ -25,7 +25,9 @@ or at ``max_steps``.
 from __future__ import annotations
 
 import math
+import os
 from collections import OrderedDict
+from pathlib import Path
 from typing import Any
 
 import mesa
@@ -308,12 +310,16 @@ class ColonyModel(mesa.Model):
         tseed = terrain_seed if terrain_seed is not None else (seed if seed is not None else 0)
         if isinstance(terrain, Terrain):
             return terrain
+        if isinstance(terrain, str | os.PathLike):  # a terrain.geojson, e.g. of an earlier run
+            return Terrain.from_geojson(Path(terrain).read_text(encoding="utf-8"))
         if terrain is None or isinstance(terrain, TerrainParams):
             return make_terrain(terrain, int(tseed))
         if hasattr(terrain, "terrain") and hasattr(terrain, "run"):  # a Scenario
             s = terrain_seed if terrain_seed is not None else terrain.run.seed
             return make_terrain(terrain.terrain, int(s))
-        raise TypeError(f"terrain: a Terrain, TerrainParams or scenario (got {type(terrain)})")
+        raise TypeError(
+            f"terrain: a Terrain, TerrainParams, scenario or GeoJSON path (got {type(terrain)})"
+        )
 
     # ------------------------------------------------------------------ one step
 

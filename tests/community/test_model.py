@@ -201,3 +201,12 @@ def test_explorer_beats_random_and_omniscient_bounds_all_on_quickstart():
     assert efficiency["explorer"] > efficiency["random"]
     for other in ("explorer", "random", "bug2"):
         assert efficiency["omniscient"] >= efficiency[other]
+
+
+def test_the_terrain_can_be_loaded_from_geojson(tmp_path):
+    first = ColonyModel(foragers=2, strategy="omniscient", max_steps=5, seed=3)
+    path = tmp_path / "terrain.geojson"
+    path.write_text(first.terrain.to_geojson(first.geojson_features()))
+    again = ColonyModel(foragers=2, strategy="omniscient", max_steps=5, seed=3, terrain=str(path))
+    np.testing.assert_array_equal(again.terrain.vertices, first.terrain.vertices)
+    assert again.terrain.to_geojson() == first.terrain.to_geojson()
