@@ -75,6 +75,7 @@ from typing import TYPE_CHECKING, Any
 import networkx as nx
 import numpy as np
 
+from colony.geometry.capsule import pair_params
 from colony.geometry.csr import expand_ranges
 from colony.geometry.intervals import TOL, Pairs, normalize
 from colony.geometry.primitives import orient2d_scalar
@@ -109,91 +110,6 @@ class LinkState(IntEnum):
 
 
 # ---------------------------------------------------------------------- geometry (vectorised)
-
-
-def _disc_params(
-    p: np.ndarray, d: np.ndarray, dd: np.ndarray, c: np.ndarray, r: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Row-wise parameters where the line ``p + t d`` is inside disc ``(c, r)``."""
-    f = p - c
-    qb = np.einsum("ij,ij->i", f, d)
-    qc = np.einsum("ij,ij->i", f, f) - r * r
-    disc = qb * qb - dd * qc
-    ok = disc >= 0.0
-    root = np.sqrt(np.where(ok, disc, 0.0))
-    q = -(qb + np.copysign(root, qb))  # stable roots (citardauq), as in colony.geometry.capsule
-    safe_q = np.where(q != 0.0, q, 1.0)
-    r1 = q / dd
-    r2 = np.where(q != 0.0, qc / safe_q, 0.0)
-    lo = np.where(ok, np.minimum(r1, r2), np.inf)
-    hi = np.where(ok, np.maximum(r1, r2), -np.inf)
-    return lo, hi
-
-
-def _slab(f0: np.ndarray, f1: np.ndarray, lo: Any, hi: Any) -> tuple[np.ndarray, np.ndarray]:
-    """Parameters t with ``lo <= f0 + f1 t <= hi``, row-wise."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ta = (lo - f0) / f1
-        tb = (hi - f0) / f1
-    t0 = np.minimum(ta, tb)
-    t1 = np.maximum(ta, tb)
-    flat = f1 == 0.0
-    inside = (f0 >= lo) & (f0 <= hi)
-    t0 = np.where(flat, np.where(inside, -np.inf, np.inf), t0)
-    t1 = np.where(flat, np.where(inside, np.inf, -np.inf), t1)
-    return t0, t1
-
-
-def pair_params(a: np.ndarray, b: np.ndarray, caps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Parameter interval of segment ``a[i]-b[i]`` inside capsule ``caps[i]``, for every row.
-
-    The row-wise twin of `colony.geometry.capsule.segment_capsule_params` (same closed forms:
-    the two end discs and the rectangle between them), for many segments against many capsules.
-
-    Args:
-        a: ``(k, 2)`` segment starts.
-        b: ``(k, 2)`` segment ends.
-        caps: ``(k, 5)`` capsules ``(ax, ay, bx, by, r)``.
-
-    Returns:
-        ``(lo, hi)`` clipped to ``[0, 1]``; ``lo > hi`` where the segment misses the capsule. A
-        zero-length segment gets ``[0, 1]`` when its point is inside.
-    """
-    a = np.asarray(a, dtype=np.float64).reshape(-1, 2)
-    b = np.asarray(b, dtype=np.float64).reshape(-1, 2)
-    caps = np.asarray(caps, dtype=np.float64).reshape(-1, 5)
-    d = b - a
-    dd = np.einsum("ij,ij->i", d, d)
-    point = dd == 0.0
-    safe_dd = np.where(point, 1.0, dd)
-    c0, c1, r = caps[:, 0:2], caps[:, 2:4], caps[:, 4]
-    lo_a, hi_a = _disc_params(a, d, safe_dd, c0, r)
-    lo_b, hi_b = _disc_params(a, d, safe_dd, c1, r)
-    axis = c1 - c0
-    length = np.hypot(axis[:, 0], axis[:, 1])
-    long = length > 0.0
-    safe = np.where(long, length, 1.0)
-    u = axis / safe[:, None]
-    n = np.stack([-u[:, 1], u[:, 0]], axis=1)
-    f = a - c0
-    s0, s1 = _slab(np.einsum("ij,ij->i", f, u), np.einsum("ij,ij->i", u, d), 0.0, length)
-    w0, w1 = _slab(np.einsum("ij,ij->i", f, n), np.einsum("ij,ij->i", n, d), -r, r)
-    lo_r = np.where(long, np.maximum(s0, w0), np.inf)
-    hi_r = np.where(long, np.minimum(s1, w1), -np.inf)
-    empty = lo_r > hi_r
-    lo_r = np.where(empty, np.inf, lo_r)
-    hi_r = np.where(empty, -np.inf, hi_r)
-    lo = np.minimum(np.minimum(lo_a, lo_b), lo_r)
-    hi = np.maximum(np.maximum(hi_a, hi_b), hi_r)
-    if point.any():
-        # A point: inside when within r of the capsule's spine.
-        t = np.einsum("ij,ij->i", a - c0, axis) / np.where(long, length * length, 1.0)
-        t = np.clip(np.where(long, t, 0.0), 0.0, 1.0)
-        e = a - (c0 + t[:, None] * axis)
-        inside = np.einsum("ij,ij->i", e, e) <= r * r
-        lo = np.where(point, np.where(inside, 0.0, 1.0), lo)
-        hi = np.where(point, np.where(inside, 1.0, 0.0), hi)
-    return np.maximum(lo, 0.0), np.minimum(hi, 1.0)
 
 
 def _box_pairs(seg: np.ndarray, caps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
