@@ -9,15 +9,13 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
-import shutil
 import sys
-import tempfile
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, get_args
+from typing import TYPE_CHECKING, get_args
 
+from colony.output import csv_bytes, json_safe, write_folder
 from colony.scenario import Scenario, ScenarioError, StrategyName, check_scenario, load_scenario
 
 if TYPE_CHECKING:
@@ -101,37 +99,6 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 # ---------------------------------------------------------------------- colony run
 
 
-def _num(value: Any) -> str:
-    """A number as CSV text that reads back exactly and is the same in every process."""
-    if isinstance(value, bool):
-        return str(int(value))
-    if isinstance(value, int):
-        return str(value)
-    if hasattr(value, "item"):  # numpy scalar
-        return _num(value.item())
-    if isinstance(value, float):
-        return repr(value)
-    return str(value)
-
-
-def _csv(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> bytes:
-    lines = [",".join(header)]
-    lines.extend(",".join(_num(v) for v in row) for row in rows)
-    return ("\n".join(lines) + "\n").encode()
-
-
-def _json_safe(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {str(k): _json_safe(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_json_safe(v) for v in value]
-    if hasattr(value, "item"):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
 def _versions() -> dict[str, str]:
     import platform
     from importlib.metadata import PackageNotFoundError, version
@@ -201,47 +168,15 @@ def run_outputs(model: ColonyModel, scenario: Scenario, wall_time: float) -> dic
         "mean_return_ratio": model.mean_return_ratio,
         "wall_time_s": wall_time,
     }
-    text = json.dumps(_json_safe(summary), indent=1, sort_keys=True, allow_nan=False) + "\n"
+    text = json.dumps(json_safe(summary), indent=1, sort_keys=True, allow_nan=False) + "\n"
     return {
         "terrain.geojson": model.terrain.to_geojson(model.geojson_features()).encode(),
-        "model.csv": _csv(["step", *names], model_rows),
-        "trajectories.csv": _csv(["step", "agent_id", "x", "y"], traj_rows),
-        "trips.csv": _csv(TRIP_COLUMNS, [t.row() for t in model.trips]),
+        "model.csv": csv_bytes(["step", *names], model_rows),
+        "trajectories.csv": csv_bytes(["step", "agent_id", "x", "y"], traj_rows),
+        "trips.csv": csv_bytes(TRIP_COLUMNS, [t.row() for t in model.trips]),
         "summary.json": text.encode(),
         "final.png": figure_bytes(fig),
     }
-
-
-def write_folder(out: Path, files: dict[str, bytes]) -> Path:
-    """Write files into a new folder and rename it to ``out`` (replacing an old one).
-
-    The files go into a hidden temporary folder beside ``out``; only when all are written is it
-    renamed into place, so an interrupted run leaves no partial ``out``.
-    """
-    from colony.output import write_bytes
-
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise ScenarioError([f"--out: {out} exists and is not a folder"])
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
-    try:
-        for name, data in files.items():
-            write_bytes(tmp / name, data)
-        mask = os.umask(0)
-        os.umask(mask)
-        os.chmod(tmp, 0o777 & ~mask)
-        if out.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".old", dir=out.parent))
-            os.rename(out, old)
-            os.rename(tmp, out)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.rename(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return out
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -252,6 +187,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
         scenario = scenario.model_copy(
             update={"run": scenario.run.model_copy(update={"steps": args.steps})}
         )
+    if args.gif_stride < 1:
+        raise ScenarioError([f"--gif-stride: must be at least 1 (got {args.gif_stride})"])
+    if args.gif_frames < 2:
+        raise ScenarioError([f"--gif-frames: must be at least 2 (got {args.gif_frames})"])
     if args.strategy is not None:
         scenario = scenario.model_copy(
             update={"colony": scenario.colony.model_copy(update={"strategy": args.strategy})}
@@ -271,15 +210,25 @@ def _cmd_run(args: argparse.Namespace) -> int:
         model = ColonyModel.from_scenario(scenario)
     except StrategyUnavailableError as exc:
         return _fail([f"colony.strategy: {exc}"])
+    recorder = None
+    if args.gif:
+        from colony.viz.animate import GifRecorder
+
+        recorder = GifRecorder(model, stride=args.gif_stride, max_frames=args.gif_frames)
     start = time.perf_counter()
     with tqdm(
         total=scenario.run.steps, file=sys.stderr, unit="step", desc=scenario.name, leave=False
     ) as bar:
         while model.running:
             model.step()
+            if recorder is not None:
+                recorder.capture(model)
             bar.update()
     wall = time.perf_counter() - start
-    write_folder(out, run_outputs(model, scenario, wall))
+    files = run_outputs(model, scenario, wall)
+    if recorder is not None:
+        files["run.gif"] = recorder.finish()
+    write_folder(out, files)
     print(
         f"wrote {out}: {model.steps} steps, {model.food_delivered} of "
         f"{model.food.initial + model.food.regrown} food delivered in {len(model.trips)} trips, "
@@ -421,7 +370,42 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--strategy", choices=get_args(StrategyName), default=None, help="override the strategy"
     )
+    p.add_argument(
+        "--gif",
+        action="store_true",
+        help="also write run.gif, an animation of the run (one frame every --gif-stride steps)",
+    )
+    p.add_argument(
+        "--gif-stride", type=int, default=5, help="steps between frames of run.gif (default 5)"
+    )
+    p.add_argument(
+        "--gif-frames",
+        type=int,
+        default=200,
+        help="most frames kept in run.gif: past that the stride doubles, so memory stays "
+        "bounded however long the run (default 200)",
+    )
     p.set_defaults(func=_cmd_run)
+
+    from colony import sweep as _sweep
+
+    p = sub.add_parser(
+        "sweep",
+        help="run a grid of scenarios over seeds, locally or on a Dask cluster (resumable)",
+        description=_sweep.DESCRIPTION,
+    )
+    _sweep.add_arguments(p)
+    p.set_defaults(func=_sweep.sweep_command)
+
+    from colony.viz import server as _server
+
+    p = sub.add_parser(
+        "viz",
+        help="start the interactive page (Mesa's SolaraViz) on localhost",
+        description=_server.DESCRIPTION,
+    )
+    _server.add_arguments(p)
+    p.set_defaults(func=_server.serve_command)
 
     p = sub.add_parser(
         "explore",
