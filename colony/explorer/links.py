@@ -75,11 +75,11 @@ from typing import TYPE_CHECKING, Any
 import networkx as nx
 import numpy as np
 
-from colony.geometry.capsule import pair_params
+from colony.geometry.capsule import cover_pairs, pair_params
 from colony.geometry.csr import expand_ranges
-from colony.geometry.intervals import TOL, Pairs, normalize
+from colony.geometry.intervals import TOL, Pairs
+from colony.geometry.jit import njit
 from colony.geometry.primitives import orient2d_scalar
-from colony.geometry.raster import Lattice, supercover_many
 from colony.terrain.tangent import enters_interior
 
 if TYPE_CHECKING:
@@ -134,25 +134,6 @@ def _box_pairs(seg: np.ndarray, caps: np.ndarray) -> tuple[np.ndarray, np.ndarra
     return np.concatenate(rows), np.concatenate(cols)
 
 
-def _merge(
-    owner: np.ndarray, lo: np.ndarray, hi: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Union of intervals per owner, all owners at once: ``(owner, lo, hi)`` of the union.
-
-    Each owner's intervals (in ``[0, 1]``) are shifted by twice the owner's number, so that one
-    sort-and-sweep (`colony.geometry.intervals.normalize`) merges every owner's set without ever
-    joining two owners (their shifted sets are at least 1 apart).
-    """
-    if owner.size == 0:
-        z = np.zeros(0)
-        return owner.astype(np.int64), z, z
-    off = 2.0 * owner.astype(np.float64)
-    merged = normalize(np.stack([lo + off, hi + off], axis=1), TOL)
-    own = np.floor(merged[:, 0] * 0.5).astype(np.int64)
-    base = 2.0 * own
-    return own, merged[:, 0] - base, merged[:, 1] - base
-
-
 def coverage_of_segments(
     seg: np.ndarray,
     capsules: np.ndarray,
@@ -174,43 +155,31 @@ def coverage_of_segments(
     """
     k = len(seg)
     stretches: list[Pairs] = list(prior) if prior is not None else [() for _ in range(k)]
-    covered = np.zeros(k, dtype=bool)
     if k == 0:
-        return covered, stretches
+        return np.zeros(0, dtype=bool), stretches
     si, ci = _box_pairs(seg, capsules) if pairs is None else pairs
-    own_l: list[np.ndarray] = []
-    lo_l: list[np.ndarray] = []
-    hi_l: list[np.ndarray] = []
-    if si.size:
-        lo, hi = pair_params(seg[si, 0:2], seg[si, 2:4], capsules[ci])
-        keep = hi > lo  # a tangent (one point) counts as none (paper)
-        own_l.append(si[keep])
-        lo_l.append(lo[keep])
-        hi_l.append(hi[keep])
-    touched = np.unique(np.concatenate(own_l)) if own_l else np.zeros(0, dtype=np.int64)
-    if touched.size == 0:
-        return covered, stretches
-    # Prior stretches of the touched segments join the sweep.
-    po, pl, ph = [], [], []
-    for s in touched.tolist():
-        for a, b in stretches[s]:
-            po.append(s)
-            pl.append(a)
-            ph.append(b)
-    if po:
-        own_l.append(np.array(po, dtype=np.int64))
-        lo_l.append(np.array(pl))
-        hi_l.append(np.array(ph))
-    own, lo, hi = _merge(np.concatenate(own_l), np.concatenate(lo_l), np.concatenate(hi_l))
-    full = (lo <= TOL) & (hi >= 1.0 - TOL)
-    covered[own[full]] = True
-    bounds = [*np.searchsorted(own, touched, side="left").tolist(), len(own)]
-    lo_list, hi_list = lo.tolist(), hi.tolist()
-    for n_, s in enumerate(touched.tolist()):
-        if covered[s]:
+    if si.size == 0:
+        return np.zeros(k, dtype=bool), stretches
+    # Prior stretches as flat arrays for the compiled sweep (`cover_pairs`).
+    counts = [len(st) for st in stretches] if prior is not None else None
+    if counts is not None and any(counts):
+        off = np.zeros(k + 1, dtype=np.int64)
+        np.cumsum(counts, out=off[1:])
+        flat = [x for st in stretches for x in st]
+        p_lo = np.array([a for a, _ in flat], dtype=np.float64)
+        p_hi = np.array([b for _, b in flat], dtype=np.float64)
+    else:
+        off = np.zeros(k + 1, dtype=np.int64)
+        p_lo = p_hi = np.zeros(0)
+    touched, covered, o_off, o_lo, o_hi = cover_pairs(seg, capsules, si, ci, off, p_lo, p_hi, TOL)
+    bounds = o_off.tolist()
+    lo_list, hi_list = o_lo.tolist(), o_hi.tolist()
+    cov = covered.tolist()
+    for s in np.flatnonzero(touched).tolist():
+        if cov[s]:
             stretches[s] = ((0.0, 1.0),)
         else:
-            a0, a1 = bounds[n_], bounds[n_ + 1]
+            a0, a1 = bounds[s], bounds[s + 1]
             stretches[s] = tuple(zip(lo_list[a0:a1], hi_list[a0:a1], strict=True))
     return covered, stretches
 
@@ -222,15 +191,14 @@ class _CapsuleIndex:
     the segment can meet; with many capsules (a long walk, merged maps) testing every capsule's
     box costs segments x capsules. A capsule meeting the segment meets it at a point of some
     cell the segment passes through, and it is listed in that cell, so the capsules of the cells
-    along the segment (its supercover on this grid, `colony.geometry.raster.supercover_many`)
-    are all the candidates. Cells are about two view radii wide (at least 1/256 of the terrain).
+    along the segment (a padded column walk on this grid, `_index_pairs`) are all the
+    candidates. Cells are about two view radii wide (at least 1/256 of the terrain).
     """
 
     def __init__(self, width: float, height: float, radius: float) -> None:
         cell = max(2.0 * radius, max(width, height) / 256.0)
         self.ncols = max(1, min(512, math.ceil(width / cell)))
         self.nrows = max(1, min(512, math.ceil(height / cell)))
-        self.lattice = Lattice.uniform(width, height, self.ncols, self.nrows)
         self._cw = width / self.ncols
         self._ch = height / self.nrows
         self._pad = 1e-9 * max(1.0, width, height)
@@ -276,15 +244,69 @@ class _CapsuleIndex:
         if len(seg) == 0 or self.n <= first:
             return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
         cells, caps = self._table()
-        sc, col, row = supercover_many(seg[:, 0:2], seg[:, 2:4], self.lattice)
-        query = row * self.ncols + col
-        lo = np.searchsorted(cells, query, side="left")
-        hi = np.searchsorted(cells, query, side="right")
-        owner, pos = expand_ranges(lo, hi - lo)
-        si, cap = sc[owner], caps[pos]
-        keep = cap >= first
-        key = np.unique(si[keep] * self.n + cap[keep])
-        return key // self.n, key % self.n
+        return _index_pairs(
+            np.ascontiguousarray(seg, dtype=np.float64),
+            cells,
+            caps,
+            self.ncols,
+            self.nrows,
+            self._cw,
+            self._ch,
+            self._pad,
+            int(first),
+            self.n,
+        )
+
+
+@njit
+def _index_pairs(seg, cells, caps, ncols, nrows, cw, ch, pad, first, n):  # pragma: no cover
+    """`_CapsuleIndex.pairs`, compiled: walk each segment's columns, list the cells' capsules.
+
+    In each column band the segment's y range (padded by ``pad``) gives the rows; the cells
+    visited are a superset of those the segment meets, so no capsule that meets it is missed.
+    A stamp per capsule keeps each pair once.
+    """
+    k = seg.shape[0]
+    stamp = np.full(n, -1, dtype=np.int64)
+    out_s = np.empty(64, dtype=np.int64)
+    out_c = np.empty(64, dtype=np.int64)
+    m = 0
+    for s in range(k):
+        x0, y0, x1, y1 = seg[s, 0], seg[s, 1], seg[s, 2], seg[s, 3]
+        if x0 > x1:
+            x0, y0, x1, y1 = x1, y1, x0, y0
+        c0 = min(max(math.floor((x0 - pad) / cw), 0), ncols - 1)
+        c1 = min(max(math.floor((x1 + pad) / cw), 0), ncols - 1)
+        dx = x1 - x0
+        for col in range(c0, c1 + 1):
+            if dx > 0.0:
+                xa = max(x0, col * cw)
+                xb = min(x1, (col + 1) * cw)
+                if xb < xa:
+                    xa, xb = x0, x1  # rounding at the ends: take the whole segment
+                ya = y0 + (y1 - y0) * ((xa - x0) / dx)
+                yb = y0 + (y1 - y0) * ((xb - x0) / dx)
+            else:
+                ya, yb = y0, y1
+            ylo = min(ya, yb) - pad
+            yhi = max(ya, yb) + pad
+            r0 = min(max(math.floor(ylo / ch), 0), nrows - 1)
+            r1 = min(max(math.floor(yhi / ch), 0), nrows - 1)
+            for row in range(r0, r1 + 1):
+                cell = row * ncols + col
+                lo = np.searchsorted(cells, cell, side="left")
+                hi = np.searchsorted(cells, cell, side="right")
+                for q in range(lo, hi):
+                    c = caps[q]
+                    if c >= first and stamp[c] != s:
+                        stamp[c] = s
+                        if m == out_s.shape[0]:
+                            out_s = np.concatenate((out_s, np.empty(m, dtype=np.int64)))
+                            out_c = np.concatenate((out_c, np.empty(m, dtype=np.int64)))
+                        out_s[m] = s
+                        out_c[m] = c
+                        m += 1
+    return out_s[:m], out_c[:m]
 
 
 # ---------------------------------------------------------------------- cut node points

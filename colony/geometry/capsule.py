@@ -16,10 +16,15 @@ which the paper's "a tangent counts as none" drops).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+from colony.geometry.jit import njit
 
 __all__ = [
     "capsule_row",
+    "cover_pairs",
     "pair_params",
     "point_capsule_distance",
     "points_in_capsules",
@@ -114,22 +119,85 @@ def segment_capsule_params(
     return np.maximum(lo, 0.0), np.minimum(hi, 1.0)
 
 
-def _disc_params_rows(
-    p: np.ndarray, d: np.ndarray, dd: np.ndarray, c: np.ndarray, r: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Row-wise parameters where the line ``p + t d`` is inside disc ``(c, r)``."""
-    f = p - c
-    qb = np.einsum("ij,ij->i", f, d)
-    qc = np.einsum("ij,ij->i", f, f) - r * r
+@njit
+def _disc(ax, ay, dx, dy, dd, cx, cy, r):  # pragma: no cover - compiled
+    """Parameters where the line ``a + t d`` is inside disc ``(c, r)``: (inf, -inf) if none."""
+    fx, fy = ax - cx, ay - cy
+    qb = fx * dx + fy * dy
+    qc = (fx * fx + fy * fy) - r * r
     disc = qb * qb - dd * qc
-    ok = disc >= 0.0
-    root = np.sqrt(np.where(ok, disc, 0.0))
-    q = -(qb + np.copysign(root, qb))  # stable roots (citardauq)
-    safe_q = np.where(q != 0.0, q, 1.0)
+    if not disc >= 0.0:
+        return math.inf, -math.inf
+    root = math.sqrt(disc)
+    q = -(qb + math.copysign(root, qb))  # stable roots (citardauq)
     r1 = q / dd
-    r2 = np.where(q != 0.0, qc / safe_q, 0.0)
-    lo = np.where(ok, np.minimum(r1, r2), np.inf)
-    hi = np.where(ok, np.maximum(r1, r2), -np.inf)
+    r2 = qc / q if q != 0.0 else 0.0
+    return min(r1, r2), max(r1, r2)
+
+
+@njit
+def _slab1(f0, f1, lo, hi):  # pragma: no cover - compiled
+    """Parameters t with ``lo <= f0 + f1 t <= hi``."""
+    if f1 == 0.0:
+        if f0 >= lo and f0 <= hi:
+            return -math.inf, math.inf
+        return math.inf, -math.inf
+    ta = (lo - f0) / f1
+    tb = (hi - f0) / f1
+    return min(ta, tb), max(ta, tb)
+
+
+@njit
+def _pair(ax, ay, bx, by, c0x, c0y, c1x, c1y, r):  # pragma: no cover - compiled
+    """`pair_params` of one segment and one capsule (the same closed forms, in scalars)."""
+    dx, dy = bx - ax, by - ay
+    dd = dx * dx + dy * dy
+    axx, axy = c1x - c0x, c1y - c0y
+    length = math.hypot(axx, axy)
+    if dd == 0.0:
+        # A point: inside when within r of the capsule's spine.
+        t = 0.0
+        if length > 0.0:
+            t = ((ax - c0x) * axx + (ay - c0y) * axy) / (length * length)
+            t = min(max(t, 0.0), 1.0)
+        ex, ey = ax - (c0x + t * axx), ay - (c0y + t * axy)
+        if ex * ex + ey * ey <= r * r:
+            return 0.0, 1.0
+        return 1.0, 0.0
+    lo_a, hi_a = _disc(ax, ay, dx, dy, dd, c0x, c0y, r)
+    lo_b, hi_b = _disc(ax, ay, dx, dy, dd, c1x, c1y, r)
+    lo_r, hi_r = math.inf, -math.inf
+    if length > 0.0:
+        ux, uy = axx / length, axy / length
+        nx, ny = -uy, ux
+        fx, fy = ax - c0x, ay - c0y
+        s0, s1 = _slab1(fx * ux + fy * uy, ux * dx + uy * dy, 0.0, length)
+        w0, w1 = _slab1(fx * nx + fy * ny, nx * dx + ny * dy, -r, r)
+        lo_r, hi_r = max(s0, w0), min(s1, w1)
+        if lo_r > hi_r:
+            lo_r, hi_r = math.inf, -math.inf
+    lo = min(min(lo_a, lo_b), lo_r)
+    hi = max(max(hi_a, hi_b), hi_r)
+    return max(lo, 0.0), min(hi, 1.0)
+
+
+@njit
+def _pair_rows(a, b, caps):  # pragma: no cover - compiled
+    k = a.shape[0]
+    lo = np.empty(k)
+    hi = np.empty(k)
+    for i in range(k):
+        lo[i], hi[i] = _pair(
+            a[i, 0],
+            a[i, 1],
+            b[i, 0],
+            b[i, 1],
+            caps[i, 0],
+            caps[i, 1],
+            caps[i, 2],
+            caps[i, 3],
+            caps[i, 4],
+        )
     return lo, hi
 
 
@@ -148,41 +216,134 @@ def pair_params(a: np.ndarray, b: np.ndarray, caps: np.ndarray) -> tuple[np.ndar
         ``(lo, hi)`` clipped to ``[0, 1]``; ``lo > hi`` where the segment misses the capsule. A
         zero-length segment gets ``[0, 1]`` when its point is inside.
     """
-    a = np.asarray(a, dtype=np.float64).reshape(-1, 2)
-    b = np.asarray(b, dtype=np.float64).reshape(-1, 2)
-    caps = np.asarray(caps, dtype=np.float64).reshape(-1, 5)
-    d = b - a
-    dd = np.einsum("ij,ij->i", d, d)
-    point = dd == 0.0
-    safe_dd = np.where(point, 1.0, dd)
-    c0, c1, r = caps[:, 0:2], caps[:, 2:4], caps[:, 4]
-    lo_a, hi_a = _disc_params_rows(a, d, safe_dd, c0, r)
-    lo_b, hi_b = _disc_params_rows(a, d, safe_dd, c1, r)
-    axis = c1 - c0
-    length = np.hypot(axis[:, 0], axis[:, 1])
-    long = length > 0.0
-    safe = np.where(long, length, 1.0)
-    u = axis / safe[:, None]
-    n = np.stack([-u[:, 1], u[:, 0]], axis=1)
-    f = a - c0
-    s0, s1 = _slab(np.einsum("ij,ij->i", f, u), np.einsum("ij,ij->i", u, d), 0.0, length)
-    w0, w1 = _slab(np.einsum("ij,ij->i", f, n), np.einsum("ij,ij->i", n, d), -r, r)
-    lo_r = np.where(long, np.maximum(s0, w0), np.inf)
-    hi_r = np.where(long, np.minimum(s1, w1), -np.inf)
-    empty = lo_r > hi_r
-    lo_r = np.where(empty, np.inf, lo_r)
-    hi_r = np.where(empty, -np.inf, hi_r)
-    lo = np.minimum(np.minimum(lo_a, lo_b), lo_r)
-    hi = np.maximum(np.maximum(hi_a, hi_b), hi_r)
-    if point.any():
-        # A point: inside when within r of the capsule's spine.
-        t = np.einsum("ij,ij->i", a - c0, axis) / np.where(long, length * length, 1.0)
-        t = np.clip(np.where(long, t, 0.0), 0.0, 1.0)
-        e = a - (c0 + t[:, None] * axis)
-        inside = np.einsum("ij,ij->i", e, e) <= r * r
-        lo = np.where(point, np.where(inside, 0.0, 1.0), lo)
-        hi = np.where(point, np.where(inside, 1.0, 0.0), hi)
-    return np.maximum(lo, 0.0), np.minimum(hi, 1.0)
+    a = np.ascontiguousarray(a, dtype=np.float64).reshape(-1, 2)
+    b = np.ascontiguousarray(b, dtype=np.float64).reshape(-1, 2)
+    caps = np.ascontiguousarray(caps, dtype=np.float64).reshape(-1, 5)
+    return _pair_rows(a, b, caps)
+
+
+@njit
+def _cover_pairs(seg, caps, si, ci, prior_off, prior_lo, prior_hi, tol):  # pragma: no cover
+    k = seg.shape[0]
+    n = si.shape[0]
+    # Group the pairs by segment (a counting sort), keeping only real overlaps.
+    lo_p = np.empty(n)
+    hi_p = np.empty(n)
+    count = np.zeros(k + 1, dtype=np.int64)
+    for j in range(n):
+        s, c = si[j], ci[j]
+        lo, hi = _pair(
+            seg[s, 0],
+            seg[s, 1],
+            seg[s, 2],
+            seg[s, 3],
+            caps[c, 0],
+            caps[c, 1],
+            caps[c, 2],
+            caps[c, 3],
+            caps[c, 4],
+        )
+        lo_p[j], hi_p[j] = lo, hi
+        if hi > lo:  # a tangent (one point) counts as none (paper)
+            count[s + 1] += 1
+    touched = np.zeros(k, dtype=np.bool_)
+    for s in range(k):
+        if count[s + 1] > 0:
+            touched[s] = True
+            count[s + 1] += prior_off[s + 1] - prior_off[s]
+    for s in range(k):
+        count[s + 1] += count[s]
+    total = count[k]
+    buf_lo = np.empty(total)
+    buf_hi = np.empty(total)
+    fill = count[:k].copy()
+    for j in range(n):
+        if hi_p[j] > lo_p[j]:
+            s = si[j]
+            buf_lo[fill[s]] = lo_p[j]
+            buf_hi[fill[s]] = hi_p[j]
+            fill[s] += 1
+    for s in range(k):
+        if touched[s]:
+            for q in range(prior_off[s], prior_off[s + 1]):
+                buf_lo[fill[s]] = prior_lo[q]
+                buf_hi[fill[s]] = prior_hi[q]
+                fill[s] += 1
+    # Per segment: sort by (lo, hi) and join runs whose gaps are at most tol (`normalize`).
+    out_lo = np.empty(total)
+    out_hi = np.empty(total)
+    out_off = np.zeros(k + 1, dtype=np.int64)
+    covered = np.zeros(k, dtype=np.bool_)
+    m = 0
+    for s in range(k):
+        a0, a1 = count[s], count[s + 1]
+        if a1 > a0:
+            keys_lo = buf_lo[a0:a1]
+            keys_hi = buf_hi[a0:a1]
+            order = np.argsort(keys_hi, kind="mergesort")
+            order = order[np.argsort(keys_lo[order], kind="mergesort")]
+            cur_lo = keys_lo[order[0]]
+            reach = keys_hi[order[0]]
+            for q in range(1, a1 - a0):
+                lo = keys_lo[order[q]]
+                hi = keys_hi[order[q]]
+                if lo > reach + tol:
+                    out_lo[m], out_hi[m] = cur_lo, reach
+                    m += 1
+                    cur_lo, reach = lo, hi
+                elif hi > reach:
+                    reach = hi
+            out_lo[m], out_hi[m] = cur_lo, reach
+            m += 1
+            for q in range(out_off[s], m):
+                if out_lo[q] <= tol and out_hi[q] >= 1.0 - tol:
+                    covered[s] = True
+        out_off[s + 1] = m
+    return touched, covered, out_off, out_lo[:m], out_hi[:m]
+
+
+def cover_pairs(
+    seg: np.ndarray,
+    caps: np.ndarray,
+    si: np.ndarray,
+    ci: np.ndarray,
+    prior_off: np.ndarray,
+    prior_lo: np.ndarray,
+    prior_hi: np.ndarray,
+    tol: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Test (b)'s sweep for many segments: each one's stretches inside the given capsules.
+
+    For the pairs ``(seg[si[j]], caps[ci[j]])`` the parameter interval inside the capsule
+    (`pair_params`) is found; per segment that meets some capsule in more than a point
+    (*touched*), the intervals and its prior stretches are joined into a canonical set (runs with
+    gaps at most ``tol`` are one, as `colony.geometry.intervals.normalize`).
+
+    Args:
+        seg: ``(k, 4)`` segments.
+        caps: ``(m, 5)`` capsules.
+        si: Segment row of each pair.
+        ci: Capsule row of each pair (repeats are harmless).
+        prior_off: ``(k + 1,)`` offsets of each segment's prior stretches in the two arrays below.
+        prior_lo: Prior stretch starts.
+        prior_hi: Prior stretch ends.
+        tol: Joining tolerance.
+
+    Returns:
+        ``(touched, covered, off, lo, hi)``: ``(k,)`` bool each, and the new stretches of the
+        touched segments as offsets ``(k + 1,)`` into ``lo``/``hi`` (untouched segments have none
+        listed: their prior stands). ``covered``: one stretch spans ``[tol, 1 - tol]``.
+    """
+    return _cover_pairs(
+        np.ascontiguousarray(seg, dtype=np.float64),
+        np.ascontiguousarray(caps, dtype=np.float64),
+        np.ascontiguousarray(si, dtype=np.int64),
+        np.ascontiguousarray(ci, dtype=np.int64),
+        np.ascontiguousarray(prior_off, dtype=np.int64),
+        np.ascontiguousarray(prior_lo, dtype=np.float64),
+        np.ascontiguousarray(prior_hi, dtype=np.float64),
+        float(tol),
+    )
 
 
 def point_capsule_distance(points: np.ndarray, capsules: np.ndarray) -> np.ndarray:
