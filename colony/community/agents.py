@@ -104,6 +104,7 @@ class Forager(mesa.Agent):
         self._pickup: tuple[int, int, float, float, float, int] | None = None
         self._trip_patch = -1
         self._true_return = math.nan
+        self._xy = self._where()
         self._look()
         self._leave_nest()
 
@@ -115,14 +116,23 @@ class Forager(mesa.Agent):
         return self.navigator.position
 
     @property
+    def xy(self) -> tuple[float, float]:
+        """Where it is, as plain floats (kept after each move: reporters read it every step)."""
+        return self._xy
+
+    def _where(self) -> tuple[float, float]:
+        p = self.navigator.position
+        return (float(p[0]), float(p[1]))
+
+    @property
     def x(self) -> float:
         """Its x."""
-        return float(self.navigator.position[0])
+        return self._xy[0]
 
     @property
     def y(self) -> float:
         """Its y."""
-        return float(self.navigator.position[1])
+        return self._xy[1]
 
     @property
     def distance_walked(self) -> float:
@@ -137,8 +147,7 @@ class Forager(mesa.Agent):
     @property
     def at_nest(self) -> bool:
         """Whether it stands exactly on the nest."""
-        p = self.navigator.position
-        return float(p[0]) == self.nest[0] and float(p[1]) == self.nest[1]
+        return self._xy == self.nest
 
     # ------------------------------------------------------------------ one step
 
@@ -152,6 +161,7 @@ class Forager(mesa.Agent):
         was_home = self.at_nest
         before = self.distance_walked
         self.navigator.step()
+        self._xy = self._where()
         if was_home and self._depart is None and not self.at_nest:
             self._depart = (self.model.steps, before)
         self._look()

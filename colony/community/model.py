@@ -349,8 +349,8 @@ class ColonyModel(mesa.Model):
         r = self.nest_radius
         out = []
         for f in self.foragers:
-            p = f.navigator.position
-            if math.hypot(float(p[0]) - nx, float(p[1]) - ny) <= r:
+            x, y = f.xy
+            if math.hypot(x - nx, y - ny) <= r:
                 out.append(f)
         return out
 
@@ -366,7 +366,7 @@ class ColonyModel(mesa.Model):
     def _current_positions(self) -> np.ndarray:
         out = np.empty((self.n_foragers, 2))
         for i, f in enumerate(self.foragers):
-            out[i] = f.navigator.position
+            out[i] = f.xy
         return out
 
     def _update_coverage(self) -> None:

@@ -792,10 +792,16 @@ def _relocate(explorer: Any, p: Point) -> None:
     explorer._p = (float(p[0]), float(p[1]))
 
 
+_STATUS_OF: dict[Any, Status] = {}
+
+
 def _status_of(status: Any) -> Status:
-    """Translate the explorer's status enum to `Status` (by name)."""
-    name = getattr(status, "name", str(status))
-    return Status[str(name).upper()]
+    """Translate the explorer's status enum to `Status` (by name; cached, asked every step)."""
+    got = _STATUS_OF.get(status)
+    if got is None:
+        name = getattr(status, "name", str(status))
+        got = _STATUS_OF[status] = Status[str(name).upper()]
+    return got
 
 
 class ExplorerStrategy:
@@ -847,8 +853,8 @@ class ExplorerStrategy:
 
     @property
     def position(self) -> np.ndarray:
-        """The explorer's position."""
-        return np.asarray(self._x.position, dtype=np.float64).copy()
+        """The explorer's position (a fresh array)."""
+        return self._x.position
 
     @property
     def distance_walked(self) -> float:
