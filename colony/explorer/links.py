@@ -94,8 +94,6 @@ __all__ = [
     "pair_params",
 ]
 
-# Most (segment, capsule) box tests evaluated in one numpy pass.
-_BOX_CHUNK = 1 << 20
 # Above this many capsules to test, candidates come from the capsule index, not box tests.
 _INDEX_FROM = 64
 
@@ -114,24 +112,41 @@ class LinkState(IntEnum):
 
 def _box_pairs(seg: np.ndarray, caps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(segment row, capsule row)`` of every pair whose bounding boxes meet."""
-    k, m = len(seg), len(caps)
-    if k == 0 or m == 0:
+    if len(seg) == 0 or len(caps) == 0:
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    s_lo = np.minimum(seg[:, 0:2], seg[:, 2:4])
-    s_hi = np.maximum(seg[:, 0:2], seg[:, 2:4])
-    r = caps[:, 4:5]
-    c_lo = np.minimum(caps[:, 0:2], caps[:, 2:4]) - r
-    c_hi = np.maximum(caps[:, 0:2], caps[:, 2:4]) + r
-    rows: list[np.ndarray] = []
-    cols: list[np.ndarray] = []
-    step = max(1, _BOX_CHUNK // m)
-    for s in range(0, k, step):
-        lo, hi = s_lo[s : s + step, None, :], s_hi[s : s + step, None, :]
-        meet = np.all((lo <= c_hi[None, :, :]) & (hi >= c_lo[None, :, :]), axis=2)
-        i, j = np.nonzero(meet)
-        rows.append(i + s)
-        cols.append(j)
-    return np.concatenate(rows), np.concatenate(cols)
+    return _box_pairs_kernel(
+        np.ascontiguousarray(seg, dtype=np.float64), np.ascontiguousarray(caps, dtype=np.float64)
+    )
+
+
+@njit
+def _box_pairs_kernel(seg, caps):  # pragma: no cover - compiled
+    k, m = seg.shape[0], caps.shape[0]
+    c_lo_x = np.empty(m)
+    c_hi_x = np.empty(m)
+    c_lo_y = np.empty(m)
+    c_hi_y = np.empty(m)
+    for j in range(m):
+        r = caps[j, 4]
+        c_lo_x[j] = min(caps[j, 0], caps[j, 2]) - r
+        c_hi_x[j] = max(caps[j, 0], caps[j, 2]) + r
+        c_lo_y[j] = min(caps[j, 1], caps[j, 3]) - r
+        c_hi_y[j] = max(caps[j, 1], caps[j, 3]) + r
+    out_s = np.empty(64, dtype=np.int64)
+    out_c = np.empty(64, dtype=np.int64)
+    n = 0
+    for i in range(k):
+        lo_x, hi_x = min(seg[i, 0], seg[i, 2]), max(seg[i, 0], seg[i, 2])
+        lo_y, hi_y = min(seg[i, 1], seg[i, 3]), max(seg[i, 1], seg[i, 3])
+        for j in range(m):
+            if lo_x <= c_hi_x[j] and hi_x >= c_lo_x[j] and lo_y <= c_hi_y[j] and hi_y >= c_lo_y[j]:
+                if n == out_s.shape[0]:
+                    out_s = np.concatenate((out_s, np.empty(n, dtype=np.int64)))
+                    out_c = np.concatenate((out_c, np.empty(n, dtype=np.int64)))
+                out_s[n] = i
+                out_c[n] = j
+                n += 1
+    return out_s[:n], out_c[:n]
 
 
 def coverage_of_segments(
