@@ -278,15 +278,19 @@ def _cover_pairs(seg, caps, si, ci, prior_off, prior_lo, prior_hi, tol):  # prag
     for s in range(k):
         a0, a1 = count[s], count[s + 1]
         if a1 > a0:
-            keys_lo = buf_lo[a0:a1]
-            keys_hi = buf_hi[a0:a1]
-            order = np.argsort(keys_hi, kind="mergesort")
-            order = order[np.argsort(keys_lo[order], kind="mergesort")]
-            cur_lo = keys_lo[order[0]]
-            reach = keys_hi[order[0]]
-            for q in range(1, a1 - a0):
-                lo = keys_lo[order[q]]
-                hi = keys_hi[order[q]]
+            # Insertion sort by (lo, hi) in place: a segment meets a handful of capsules.
+            for q in range(a0 + 1, a1):
+                lo, hi = buf_lo[q], buf_hi[q]
+                w = q - 1
+                while w >= a0 and (buf_lo[w] > lo or (buf_lo[w] == lo and buf_hi[w] > hi)):
+                    buf_lo[w + 1], buf_hi[w + 1] = buf_lo[w], buf_hi[w]
+                    w -= 1
+                buf_lo[w + 1], buf_hi[w + 1] = lo, hi
+            cur_lo = buf_lo[a0]
+            reach = buf_hi[a0]
+            for q in range(a0 + 1, a1):
+                lo = buf_lo[q]
+                hi = buf_hi[q]
                 if lo > reach + tol:
                     out_lo[m], out_hi[m] = cur_lo, reach
                     m += 1
