@@ -55,6 +55,7 @@ docs: $(VENV)/.installed
 	for f in figure2a figure2b figure2c; do \
 		$(BIN)/colony terrain scenarios/$$f.toml --png docs/$$f.png || exit 1; done
 	$(BIN)/colony terrain scenarios/figure2b.toml --construction --png docs/construction.png
+	$(BIN)/python tools/make_docs_figures.py --out docs
 
 clean:
 	rm -rf $(VENV) results .pytest_cache .hypothesis

@@ -857,6 +857,11 @@ class ExplorerStrategy:
         return self._x.position
 
     @property
+    def explorer(self) -> Any:
+        """The `colony.explorer.Explorer` it adapts (for drawings and analysis)."""
+        return self._x
+
+    @property
     def distance_walked(self) -> float:
         """The explorer's distance walked."""
         return float(self._x.distance_walked)

@@ -368,6 +368,17 @@ class Explorer:
         return np.array(self._p)
 
     @property
+    def mode(self) -> str:
+        """What the explorer is doing: ``"goto"``, ``"return"``, ``"explore"``, ``"search"`` or
+        ``"idle"``."""
+        return self._mode
+
+    @property
+    def route(self) -> list[tuple[float, float]]:
+        """On the way home (`mode` ``"return"``): the points of the known path still ahead."""
+        return list(self._route)
+
+    @property
     def goal(self) -> tuple[float, float] | None:
         """The current goal of `go_to` / `return_home`, or None (exploring)."""
         return self._final
