@@ -120,6 +120,17 @@ def _box_pairs(seg: np.ndarray, caps: np.ndarray) -> tuple[np.ndarray, np.ndarra
 
 
 @njit
+def _push(out_s, out_c, n, s, c):  # pragma: no cover - compiled
+    """Store pair ``(s, c)`` at row ``n`` of two growing arrays (doubled when full)."""
+    if n == out_s.shape[0]:
+        out_s = np.concatenate((out_s, np.empty(n, dtype=np.int64)))
+        out_c = np.concatenate((out_c, np.empty(n, dtype=np.int64)))
+    out_s[n] = s
+    out_c[n] = c
+    return out_s, out_c
+
+
+@njit
 def _box_pairs_kernel(seg, caps):  # pragma: no cover - compiled
     k, m = seg.shape[0], caps.shape[0]
     c_lo_x = np.empty(m)
@@ -140,11 +151,7 @@ def _box_pairs_kernel(seg, caps):  # pragma: no cover - compiled
         lo_y, hi_y = min(seg[i, 1], seg[i, 3]), max(seg[i, 1], seg[i, 3])
         for j in range(m):
             if lo_x <= c_hi_x[j] and hi_x >= c_lo_x[j] and lo_y <= c_hi_y[j] and hi_y >= c_lo_y[j]:
-                if n == out_s.shape[0]:
-                    out_s = np.concatenate((out_s, np.empty(n, dtype=np.int64)))
-                    out_c = np.concatenate((out_c, np.empty(n, dtype=np.int64)))
-                out_s[n] = i
-                out_c[n] = j
+                out_s, out_c = _push(out_s, out_c, n, i, j)
                 n += 1
     return out_s[:n], out_c[:n]
 
@@ -315,11 +322,7 @@ def _index_pairs(seg, cells, caps, ncols, nrows, cw, ch, pad, first, n):  # prag
                     c = caps[q]
                     if c >= first and stamp[c] != s:
                         stamp[c] = s
-                        if m == out_s.shape[0]:
-                            out_s = np.concatenate((out_s, np.empty(m, dtype=np.int64)))
-                            out_c = np.concatenate((out_c, np.empty(m, dtype=np.int64)))
-                        out_s[m] = s
-                        out_c[m] = c
+                        out_s, out_c = _push(out_s, out_c, m, s, c)
                         m += 1
     return out_s[:m], out_c[:m]
 
