@@ -98,7 +98,7 @@ class ColonySettings(BaseModel):
     def _view_above_speed(cls, value: float, info: ValidationInfo) -> float:
         speed = info.data.get("speed")
         if speed is not None and not value > speed:
-            raise ValueError(f"must be above speed ({speed}), got {value}")
+            raise ValueError(f"must be above speed ({speed})")
         return value
 
 

@@ -397,7 +397,7 @@ BAD_SWEEPS = [
     (
         "[sweep.grid]\ncolony.speed = [3.0, 40.0]\n",
         "2",
-        "colony.view_radius: must be above speed (40.0), got 20.0",
+        "colony.view_radius: must be above speed (40.0) (got 20.0)",
     ),
 ]
 
@@ -449,7 +449,7 @@ def test_problems_name_where_the_field_was_set(tmp_path, capsys) -> None:
         "error: run.steps: Input should be greater than or equal to 1 (got 0)",
         "error: sweep.grid.colony.foragers: Input should be greater than or equal to 1 (got 0) "
         "(at colony.speed = 3.0; and 1 more grid points)",
-        f"error: colony.view_radius: must be above speed (40.0), got 20.0 (got 20.0) (in the "
+        f"error: colony.view_radius: must be above speed (40.0) (got 20.0) (in the "
         f"base scenario {base}) (at colony.speed = 40.0, colony.foragers = 1; and 1 more grid "
         "points)",
     ]
