@@ -528,6 +528,8 @@ class PathManager:
         follows: Successors taken in edge following (no plan), in total.
         resumed: Re-activations that resumed the last plan.
         kept: Optional plans (eager mode) that did not replace the current plan (hysteresis).
+        skipped: Of those, the ones not even computed: the current plan is within the
+            hysteresis of the straight line to the goal, so nothing could replace it.
         seconds: Time spent planning (links update included).
         link_seconds: Of which in `LinkGraph.update`.
     """
@@ -544,6 +546,7 @@ class PathManager:
     follows: int = 0
     resumed: int = 0
     kept: int = 0
+    skipped: int = 0
     seconds: float = 0.0
     link_seconds: float = 0.0
     reasons: Counter = field(default_factory=Counter)
@@ -879,6 +882,13 @@ class PathManager:
             old = self.plan if reason in _OPTIONAL else None
             if old is not None and old.index < len(old.nodes):
                 before = self._remaining(p)
+                assert self.goal is not None
+                if old.pushing is None and _SWITCH * before < math.dist(p, self.goal):
+                    # No path is shorter than the straight line, so none could be clearly
+                    # shorter than this one: the hysteresis below would keep it. Skip the work.
+                    self.kept += 1
+                    self.skipped += 1
+                    return old
                 cut = self._cut
                 got = self._plan(p, reason)
                 # Hysteresis (decided): a plan made for a reason other than an unusable path
