@@ -20,6 +20,7 @@ from benchmarks import (
     format_table,
     memory_bench,
     rows_section,
+    targets_bench,
     terrain_bench,
 )
 
@@ -30,6 +31,7 @@ SECTIONS: dict[str, Callable[[bool], list[Table]]] = {
     "memory": rows_section("Explorer memory (TerrainMemory.update, bytes held)", memory_bench.run),
     "explorer": rows_section("Explorer (out/return ratios, cost per step)", explorer_bench.run),
     "colony": rows_section("Colony: cost per forager-step vs Mesa's Boids", colony_bench.run),
+    "targets": targets_bench.targets_section,
 }
 
 
