@@ -60,6 +60,9 @@ class ForagerState(Enum):
     IDLE = "idle"
 
 
+_STATE_NAMES = {s: s.value for s in ForagerState}
+
+
 @dataclass(frozen=True)
 class Sighting:
     """What a forager knows of one patch: its quantity when last seen, and when."""
@@ -142,7 +145,7 @@ class Forager(mesa.Agent):
     @property
     def state_name(self) -> str:
         """Its state as a string."""
-        return self.state.value
+        return _STATE_NAMES[self.state]  # Enum.value is a slow descriptor; read every step
 
     @property
     def at_nest(self) -> bool:

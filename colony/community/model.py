@@ -269,6 +269,7 @@ class ColonyModel(mesa.Model):
                 replan=replan,
             )
             self.foragers.append(Forager(self, nav, self.nest, self.capacity))
+        self._state_counts: dict[ForagerState, int] = {}
         self.coverage_tracker = CoverageTracker(self.terrain)
         self._cov_rows = [0] * self.n_foragers
         self._cov_step = 0
@@ -286,7 +287,9 @@ class ColonyModel(mesa.Model):
                 "distance_walked": lambda m: m.distance_walked,
                 "food_per_distance": lambda m: m.food_per_distance,
                 "food_per_forager_step": lambda m: m.food_per_forager_step,
-                **{f"foragers_{s.value}": (lambda m, s=s: m.count_state(s)) for s in ForagerState},
+                **{
+                    f"foragers_{s.value}": (lambda m, s=s: m._state_counts[s]) for s in ForagerState
+                },
             },
             agent_reporters={
                 "x": "x",
@@ -296,7 +299,7 @@ class ColonyModel(mesa.Model):
                 "food_delivered": "food_delivered",
             },
         )
-        self.datacollector.collect(self)
+        self._collect()
 
     # ------------------------------------------------------------------ construction
 
@@ -339,7 +342,7 @@ class ColonyModel(mesa.Model):
         done = self.steps >= self.max_steps or self.all_delivered or self.all_idle
         if done or self.steps - self._cov_step >= self.coverage_every:
             self._update_coverage()
-        self.datacollector.collect(self)
+        self._collect()
         if done:
             self.running = False
 
@@ -435,6 +438,14 @@ class ColonyModel(mesa.Model):
     def count_state(self, state: ForagerState) -> int:
         """Number of foragers in a state."""
         return sum(1 for f in self.foragers if f.state is state)
+
+    def _collect(self) -> None:
+        """Record this step's data; the foragers' states are counted once for all reporters."""
+        counts = dict.fromkeys(ForagerState, 0)
+        for f in self.foragers:
+            counts[f.state] += 1
+        self._state_counts = counts
+        self.datacollector.collect(self)
 
     @property
     def trajectories(self) -> np.ndarray:
