@@ -7,21 +7,27 @@
 - **Circles** (`edges_in_circles`, `vertices_in_circles` and their one-circle forms): the edges
   and vertices meeting a closed disc: the explorer's view.
 
-Each query has two implementations of one set of rules, with identical answers:
+Each query has implementations of one set of rules, with identical answers:
 
 - *vectorised* (``_segments_free_vec``, ``_contains_points_vec``, ``_edges_in_circles_vec``,
   ``_vertices_in_circles_vec``): the grid's CSR lists are gathered for all queries at once, and
   the tests run as numpy passes over all (query, candidate edge) pairs;
+- *compiled* (segments and points only; `colony.terrain.kernels`): the same tests one query at a
+  time, compiled with numba, over packed copies of the grid's arrays (built once per grid and
+  kept in `GridIndex.memo`);
 - *scalar*: the same tests in plain Python over Python-list copies of the grid's arrays
-  (``_Tables``, built once per grid and kept in `GridIndex.memo`), one query at a time.
+  (``_Tables``, also kept in the memo), one query at a time. For segments and points this is the
+  exact fallback of the compiled form (``_free_xy_py``, ``_contains_xy_py``), which answers
+  "unsure" where its floating-point orientation filter cannot decide a sign (rare; see
+  `colony.terrain.kernels`); for circles it is the small-query path.
 
 A numpy pass costs a microsecond or so per numpy call whatever the size, and the vectorised forms
-make a hundred or more of them, so small queries (few segments, points or discs, short segments,
-small discs) take the scalar path and large ones the vectorised path; the SCALAR_* constants
-below hold the measured crossovers. The one-query forms (`is_free`, `contains`,
-`edges_in_circle`, `vertices_in_circle`) are scalar unless one query is large. Segment and point
-decisions are exact (`colony.geometry.primitives.orient2d`); circle decisions are floating point,
-the same floating-point operations in the same order on both paths.
+make a hundred or more of them, so small queries take the compiled or scalar path; the SCALAR_*
+constants below hold the crossovers and what was measured. The one-query forms (`is_free`,
+`contains`, `edges_in_circle`, `vertices_in_circle`) never take the vectorised path unless one
+query is large. Segment and point decisions are exact (`colony.geometry.primitives.orient2d`);
+circle decisions are floating point, the same floating-point operations in the same order on
+every path.
 
 How a segment is decided, exactly:
 
@@ -61,6 +67,15 @@ from colony.geometry.raster import (
     supercover_tiles,
 )
 from colony.terrain.grid import TileType
+from colony.terrain.kernels import (
+    UNSURE,
+    build_kernel_tables,
+    contains_kernel,
+    contains_many_kernel,
+    free_kernel,
+    free_many_kernel,
+    segments_cost,
+)
 
 if TYPE_CHECKING:
     from colony.terrain.grid import GridIndex
@@ -92,27 +107,33 @@ _FREE_INT = int(TileType.FREE)
 
 # A query through numpy pays about a microsecond per numpy call, and the vectorised forms make
 # a hundred or more of them whatever the number of queries (~130 us for points, ~150 us for a
-# disc, ~250 us for segments). Small queries therefore run the same rules in plain Python over
-# Python-list copies of the grid's arrays (`_Tables`, built once per grid and kept on it), and
-# the vectorised code takes over where it is faster. The crossovers below were measured on
-# generated terrains of 500 to 8000 vertices (tiles of ~28 units, ~2 edges per crossed tile);
-# both sides give identical answers, so the constants only move the cost.
+# disc, ~250 us for segments). Small queries therefore run the same rules one at a time: for
+# segments and points compiled (`colony.terrain.kernels`), for circles in plain Python, and the
+# vectorised code takes over where it is faster. Every path gives identical answers, so the
+# constants only move the cost. Measured (CPU time, the machine shared) on generated terrains of
+# 500 and 5000 vertices (tiles of ~28 units, ~2 edges per crossed tile).
 #
-# `is_free`: a segment gathering more candidate edges than this goes to the vectorised code (a
-# segment across the whole 4000-unit terrain gathers ~130 and still runs faster in Python).
+# `is_free` and `segments_free` run compiled, with no cut-over by candidate edges: the kernel
+# costs ~0.5 us per call (most of it numba's dispatch) plus ~5-20 ns per tile walked, ~0.2-0.4
+# us per segment in a batch, against ~1.5-6 us per segment for the vectorised pass even at 4096
+# segments (its best case): the compiled path was faster at every batch size and segment length
+# measured (1 to 65536 segments, lengths 4 to 2000, vertex-to-vertex segments). SCALAR_MAX_EDGES
+# applies only to the pure-Python fallback (``_free_xy_py``): a segment gathering more candidate
+# edges than this goes from there to the vectorised code.
 SCALAR_MAX_EDGES = 256
-# `segments_free`: up to SCALAR_ALWAYS_SEGMENTS segments are decided one by one in Python; up to
-# SCALAR_MAX_SEGMENTS if their estimated cost, in tiles walked (columns plus rows crossed) plus
-# SCALAR_SEGMENT_TILES each, stays within SCALAR_SEGMENTS_BUDGET. A segment costs ~2.5 us plus
-# ~0.45 us per tile in Python, against ~250 us for the vectorised pass: about 45 segments of
-# 10-150 units, 28 of 100-300, 20 of 300-600.
+# `segments_free`: every batch goes to the kernel (no crossover is left, see above). The limits
+# of the former plain-Python path (8 segments always, up to 64 within a budget of 530 tiles
+# walked) are lifted: that measured ~6 % less per forager-step on the reference run
+# (valley.toml, 50 explorers: ~108-114 us against ~115-123 us) and 0.23 s instead of ~0.75 s of
+# segments_free in the visibility build of a 5000-vertex terrain. The vectorised pass stays
+# for non-finite input and as the kernel's test oracle.
 SCALAR_ALWAYS_SEGMENTS = 8
-SCALAR_MAX_SEGMENTS = 64
+SCALAR_MAX_SEGMENTS = math.inf
 SCALAR_SEGMENT_TILES = 6.0
-SCALAR_SEGMENTS_BUDGET = 530.0
-# `contains_points`: up to this many points are decided one by one (~1.7 us each, ~130 us for
-# the vectorised pass).
-SCALAR_MAX_POINTS = 64
+SCALAR_SEGMENTS_BUDGET = math.inf
+# `contains_points`: every batch goes to the kernel (~0.07 us a point in a batch, ~0.4 us per
+# call, against ~0.15-0.2 us a point for the vectorised pass at 4096 points, 100k included).
+SCALAR_MAX_POINTS = math.inf
 # `edges_in_circle`, `vertices_in_circle`: a disc gathering more candidates (the distinct edges of
 # the crossed tiles of its bounding square) than this goes to the vectorised code. In Python an
 # edge candidate costs ~0.5 us and a vertex candidate ~0.3 us; the vectorised form costs
@@ -179,6 +200,17 @@ def _tables(terrain: Terrain) -> _Tables:
     if tables is None:
         tables = _build_tables(terrain, grid)
         grid.memo["collision"] = tables
+    return tables
+
+
+def _kernel_tables(terrain: Terrain) -> np.ndarray | None:
+    """The terrain's packed kernel tables (`build_kernel_tables`), kept in its grid's
+    `GridIndex.memo`; None for a terrain without obstacles (every query is then trivial)."""
+    grid = terrain.grid
+    tables = grid.memo.get("collision_kernels")
+    if tables is None and terrain.n_vertices:
+        tables = build_kernel_tables(terrain, grid)
+        grid.memo["collision_kernels"] = tables
     return tables
 
 
@@ -251,12 +283,14 @@ def contains_points(terrain: Terrain, points: np.ndarray) -> np.ndarray:
     if terrain.n_vertices == 0 or len(p) == 0:
         return np.zeros(len(p), dtype=bool)
     if len(p) <= SCALAR_MAX_POINTS:
-        t = _tables(terrain)
-        w, h = t.width, t.height
-        return np.array(
-            [0.0 <= x <= w and 0.0 <= y <= h and _contains_xy(t, x, y) for x, y in p.tolist()],
-            dtype=bool,
-        )
+        codes = contains_many_kernel(np.ascontiguousarray(p), _kernel_tables(terrain))
+        out = codes == 1
+        unsure = (codes == UNSURE).nonzero()[0]
+        if unsure.size:  # an orientation the filter could not decide: exactly, in Python
+            t = _tables(terrain)
+            for i in unsure.tolist():
+                out[i] = _contains_xy_py(t, float(p[i, 0]), float(p[i, 1]))
+        return out
     return _contains_points_vec(terrain, p)
 
 
@@ -281,16 +315,20 @@ def _contains_points_vec(terrain: Terrain, p: np.ndarray) -> np.ndarray:
 def contains(terrain: Terrain, point: np.ndarray) -> bool:
     """Whether one point lies strictly inside an obstacle (see `contains_points`)."""
     px, py = float(point[0]), float(point[1])
-    if terrain.n_vertices == 0:
+    tables = _kernel_tables(terrain)
+    if tables is None:
         return False
-    t = _tables(terrain)
-    if not (0.0 <= px <= t.width and 0.0 <= py <= t.height):
-        return False
-    return _contains_xy(t, px, py)
+    code = contains_kernel(px, py, tables)
+    if code == UNSURE:  # in the rectangle, an orientation the filter could not decide
+        return _contains_xy_py(_tables(terrain), px, py)
+    return code == 1
 
 
-def _contains_xy(t: _Tables, px: float, py: float) -> bool:
-    """`contains` for a point of the terrain rectangle, in Python (`_inside_crossed`'s rule)."""
+def _contains_xy_py(t: _Tables, px: float, py: float) -> bool:
+    """`contains` for a point of the terrain rectangle, in Python (`_inside_crossed`'s rule).
+
+    The exact reference of `contains_kernel`, and its fallback where that one is unsure.
+    """
     col, row = point_cell_scalar(px, py, t.lattice)
     tile = row * t.ncols + col
     kind = t.tile_type[tile]
@@ -391,25 +429,27 @@ def segments_free(
 
 
 def _segments_free_scalar(terrain: Terrain, a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
-    """`segments_free` one segment at a time in Python, or None where the vectorised pass is
-    cheaper (see SCALAR_MAX_SEGMENTS) or a coordinate is not finite (left to the vectorised
-    code, whose behaviour on those is its own)."""
-    t = _tables(terrain)
-    segments = list(zip(a.tolist(), b.tolist(), strict=True))
-    if len(segments) > SCALAR_ALWAYS_SEGMENTS:
-        iw, ih = t.inv_tile_w, t.inv_tile_h
-        cost = SCALAR_SEGMENT_TILES * len(segments)
-        for (ax, ay), (bx, by) in segments:
-            cost += abs(bx - ax) * iw + abs(by - ay) * ih
+    """`segments_free` one segment at a time, compiled (`free_many_kernel`), or None where the
+    vectorised pass is to take the batch (see SCALAR_MAX_SEGMENTS) or a coordinate sum is not
+    finite (left to the vectorised code, whose behaviour on those is its own)."""
+    seg = np.concatenate([a, b], axis=1)
+    if len(seg) > SCALAR_ALWAYS_SEGMENTS:
+        grid = terrain.grid
+        start = SCALAR_SEGMENT_TILES * len(seg)
+        cost = segments_cost(seg, start, 1.0 / grid.tile_w, 1.0 / grid.tile_h)
         if not cost <= SCALAR_SEGMENTS_BUDGET:  # NaN included
             return None
-    out = []
-    isfinite = math.isfinite
-    for (ax, ay), (bx, by) in segments:
-        if not isfinite(ax + ay + bx + by):  # also huge finite values: merely the slow path
+    codes = free_many_kernel(seg, _kernel_tables(terrain))
+    out = codes == 1
+    unsure = (codes >= UNSURE).nonzero()[0]
+    if unsure.size:
+        if codes[unsure].max() > UNSURE:  # a non-finite sum (also huge finite values)
             return None
-        out.append(_free_xy(terrain, t, ax, ay, bx, by))
-    return np.array(out, dtype=bool)
+        t = _tables(terrain)
+        for i in unsure.tolist():  # a sign the kernel's filter could not decide: in Python
+            ax, ay, bx, by = seg[i].tolist()
+            out[i] = _free_xy_py(terrain, t, ax, ay, bx, by)
+    return out
 
 
 def _segments_free_vec(
@@ -443,16 +483,25 @@ def _segments_free_vec(
 
 
 def is_free(terrain: Terrain, a: np.ndarray, b: np.ndarray) -> bool:
-    """Whether one segment is free (see `segments_free`; same rules, run in plain Python)."""
-    if terrain.n_vertices == 0:
+    """Whether one segment is free (see `segments_free`; same rules, compiled)."""
+    tables = _kernel_tables(terrain)
+    if tables is None:
         return True
-    return _free_xy(terrain, _tables(terrain), float(a[0]), float(a[1]), float(b[0]), float(b[1]))
+    ax, ay, bx, by = float(a[0]), float(a[1]), float(b[0]), float(b[1])
+    code = free_kernel(ax, ay, bx, by, tables)
+    if code == UNSURE:
+        return _free_xy_py(terrain, _tables(terrain), ax, ay, bx, by)
+    return code == 1
 
 
-def _free_xy(terrain: Terrain, t: _Tables, ax: float, ay: float, bx: float, by: float) -> bool:
-    """`is_free` on Python floats (the numbered rules of the module docstring)."""
+def _free_xy_py(terrain: Terrain, t: _Tables, ax: float, ay: float, bx: float, by: float) -> bool:
+    """`is_free` on Python floats (the numbered rules of the module docstring), in Python.
+
+    The exact reference of `free_kernel`, and its fallback where that one is unsure (an
+    orientation its floating-point filter cannot decide, or huge or non-finite coordinates).
+    """
     if ax == bx and ay == by:
-        return not (0.0 <= ax <= t.width and 0.0 <= ay <= t.height and _contains_xy(t, ax, ay))
+        return not (0.0 <= ax <= t.width and 0.0 <= ay <= t.height and _contains_xy_py(t, ax, ay))
     tiles = supercover_tiles(ax, ay, bx, by, t.lattice)
     kinds = list(map(t.tile_type.__getitem__, tiles))
     if _FILLED_INT in kinds:
@@ -503,7 +552,7 @@ def _free_xy(terrain: Terrain, t: _Tables, ax: float, ay: float, bx: float, by: 
         return True
     if not (0.0 <= ax <= t.width and 0.0 <= ay <= t.height):
         return True
-    return not _contains_xy(t, ax, ay)
+    return not _contains_xy_py(t, ax, ay)
 
 
 def _in_box(px: float, py: float, ux: float, uy: float, wx: float, wy: float) -> bool:

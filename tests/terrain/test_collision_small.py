@@ -107,8 +107,9 @@ def test_segments_scalar_and_vectorised_agree(terrain):
                 decided = C._segments_free_scalar(terrain, a[part], b[part])
                 scalar_chunks += decided is not None
                 vector_chunks += decided is None
-    # The cost budget sent some small batches each way.
-    assert scalar_chunks > 10 and vector_chunks > 3
+    # The compiled path takes every finite batch (no crossover is left; the vectorised pass is
+    # the oracle above).
+    assert scalar_chunks > 10 and vector_chunks == 0
 
 
 def test_long_segments_fall_back_or_not_with_the_same_answer(terrain, monkeypatch):
