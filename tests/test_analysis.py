@@ -1,0 +1,259 @@
+"""The notebooks of ``analysis/`` and their runner (``python -m analysis``).
+
+The slow tests execute each notebook with nbclient at the small size, through the runner as
+``make analysis`` does at full size, and check that every figure is written, is not blank and
+shows the colours it should. The fast ones check the committed notebooks (no outputs), the
+parameters cell, the kernel (this Python) and the runner's errors.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import matplotlib.image
+import nbformat
+import numpy as np
+import pandas as pd
+import pytest
+
+from analysis import common, runner
+from colony.community.model import ColonyModel
+from colony.terrain import TerrainParams
+
+FIGURES = {
+    "foraging_efficiency": (
+        "foraging_food_per_distance",
+        "foraging_first_find",
+        "foraging_return_ratios",
+        "foraging_coverage",
+        "foraging_food_over_time",
+    ),
+    "exploration": ("exploration_ratios", "exploration_examples", "exploration_figure16"),
+}
+STRATEGY_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#555555")  # explorer random bug2 omniscient
+COLOURS = {
+    **{name: STRATEGY_COLOURS for name in FIGURES["foraging_efficiency"]},
+    # plans and edge-following successors
+    "exploration_ratios": ("#d62728", "#9467bd"),
+    # memory (known edges), cut nodes, the way home
+    "exploration_examples": ("#1f6fb2", "#d62728", "#2ca02c"),
+    # the obstacle, the steps while edge following, the cut nodes steered to
+    "exploration_figure16": ("#5b6770", "#9467bd", "#d62728"),
+}
+
+
+def _rgb(colour: str) -> np.ndarray:
+    return np.array([int(colour[i : i + 2], 16) / 255 for i in (1, 3, 5)])
+
+
+def _pixels_near(image: np.ndarray, colour: str, tol: float = 0.06) -> int:
+    return int(np.count_nonzero(np.abs(image[..., :3] - _rgb(colour)).max(axis=-1) <= tol))
+
+
+# ---------------------------------------------------------------------- the committed notebooks
+
+
+@pytest.mark.parametrize("name", runner.NOTEBOOKS)
+def test_committed_notebooks_have_no_outputs_and_one_parameters_cell(name):
+    nb = nbformat.read(runner.notebook_path(name), as_version=4)
+    nbformat.validate(nb)
+    code = [c for c in nb.cells if c.cell_type == "code"]
+    assert code
+    for cell in code:
+        assert cell.outputs == [], f"{name}: a cell has outputs: {cell.source[:60]!r}"
+        assert cell.execution_count is None, f"{name}: a cell has an execution count"
+    tagged = [c for c in nb.cells if "parameters" in c.metadata.get("tags", [])]
+    assert len(tagged) == 1
+    names = {}
+    exec(tagged[0].source, {}, names)  # the defaults: plain assignments
+    assert names == {"SIZE": "full", "OUT": "../results/analysis"}
+    # Each figure the tests expect is saved by the notebook under that name.
+    text = "\n".join(c.source for c in code)
+    for figure in FIGURES[name]:
+        assert f'"{figure}"' in text
+
+
+def test_inject_parameters_replaces_only_the_tagged_cell():
+    nb = nbformat.read(runner.notebook_path("exploration"), as_version=4)
+    before = [c.source for c in nb.cells]
+    runner.inject_parameters(nb, SIZE="small", OUT="/tmp/x")
+    changed = [i for i, c in enumerate(nb.cells) if c.source != before[i]]
+    assert len(changed) == 1
+    assert nb.cells[changed[0]].source == "SIZE = 'small'\nOUT = '/tmp/x'"
+    bare = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("SIZE = 1")])
+    with pytest.raises(ValueError, match="parameters"):
+        runner.inject_parameters(bare, SIZE="small")
+
+
+@pytest.mark.parametrize("size", ["huge", "", "SMALL"])
+def test_a_bad_size_exits_2_naming_the_sizes_and_writes_nothing(tmp_path, size):
+    out = tmp_path / "out"
+    proc = subprocess.run(
+        [sys.executable, "-m", "analysis", "--size", size, "--out", str(out)],
+        cwd=runner.HERE.parent,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 2
+    assert "--size" in proc.stderr and "small" in proc.stderr and "full" in proc.stderr
+    assert repr(size) in proc.stderr
+    assert not out.exists()
+
+
+def test_an_unknown_notebook_exits_2(tmp_path):
+    assert runner.main(["--size", "small", "--out", str(tmp_path), "--only", "nope"]) == 2
+
+
+# ---------------------------------------------------------------------- the helpers (common.py)
+
+TINY = TerrainParams(
+    width=300, height=300, circles=10, min_diameter=30, max_diameter=70, min_gap=10, penetration=10
+)
+TINY_COLONY = {
+    "terrain": TINY,
+    "speed": 3.0,
+    "view_radius": 30.0,
+    "food_patches": 3,
+    "food_quantity": 5,
+    "max_steps": 60,
+}
+
+
+def test_batch_run_of_the_analysis_colony_ends_on_the_final_state():
+    """batch_run's last row is the state after the last step (mesa reads row steps - 1), with
+    the trips and the first find of a plain ColonyModel run of the same seed."""
+    import mesa
+
+    params = {**{k: [v] for k, v in TINY_COLONY.items()}, "strategy": ["omniscient"], "seed": [3]}
+    rows = mesa.batch_run(
+        common.AnalysisColony,
+        params,
+        data_collection_period=7,
+        max_steps=60,
+        display_progress=False,
+    )
+    runs, curves, trips = common.run_tables(rows, keys=("strategy", "seed"))
+    plain = ColonyModel(**TINY_COLONY, strategy="omniscient", foragers=10, seed=3)
+    first = 0 if any(f.known for f in plain.foragers) else None
+    while plain.running:
+        plain.step()
+        if first is None and any(f.known for f in plain.foragers):
+            first = plain.steps
+    assert len(runs) == 1
+    final = runs.iloc[0]
+    assert final.steps == plain.steps == 60
+    assert final.food_delivered == plain.food_delivered
+    assert final.distance_walked == pytest.approx(plain.distance_walked)
+    assert final.coverage == pytest.approx(plain.coverage)
+    assert final.first_find == first
+    assert len(trips) == len(plain.trips)
+    assert list(trips.return_length) == [t.return_length for t in plain.trips]
+    assert (trips.return_ratio == 1.0).all()  # omniscient: the true shortest path home
+    # No per-forager rows: one row per collected step, the first after step 1.
+    assert list(curves.steps) == [*range(1, 60, 7), 60]
+
+
+def test_t_interval_and_the_cluster_bootstrap():
+    mean, low, high, n = common.t_interval([1.0, 2.0, 3.0, float("nan")])
+    assert (mean, n) == (2.0, 3)
+    assert high - mean == pytest.approx(4.302652729911275 * 1.0 / np.sqrt(3))
+    assert mean - low == pytest.approx(high - mean)
+    assert common.t_interval([5.0])[:3] == (5.0, 5.0, 5.0)
+    assert np.isnan(common.t_interval([])[0])
+    # Two runs: one of many trips at 1, one of a single trip at 3; the mean weighs trips, the
+    # interval resamples runs, so it spans from all-ones to all-threes.
+    values = np.array([1.0] * 9 + [3.0])
+    runs_of = np.array([0] * 9 + [1])
+    mean, low, high = common.bootstrap_mean(values, runs_of, resamples=4000)
+    assert mean == pytest.approx(1.2)
+    assert low == pytest.approx(1.0) and high == pytest.approx(3.0)
+
+
+def test_band_keeps_a_finished_run_at_its_final_value_and_clips():
+    curves = pd.DataFrame(
+        {
+            "RunId": [0, 0, 0, 1, 1],
+            "g": ["a"] * 5,
+            "steps": [1, 5, 10, 1, 5],  # run 1 ended at step 5
+            "coverage": [0.1, 0.5, 0.9, 0.2, 0.6],
+        }
+    )
+    b = common.band(curves, ["g"], "coverage", np.array([1, 5, 10]), bounds=(0, 1))
+    assert list(b["mean"]) == pytest.approx([0.15, 0.55, 0.75])
+    assert (b.low >= 0).all() and (b.high <= 1).all()
+    assert list(b.n) == [2, 2, 2]
+
+
+# ---------------------------------------------------------------------- the kernel
+
+
+def test_runs_this_python():
+    major, minor = sys.version_info[:2]
+    for argv0 in ("python", f"python{major}", f"python{major}.{minor}", sys.executable):
+        assert runner.runs_this_python([argv0, "-m", "ipykernel_launcher"])
+    assert not runner.runs_this_python(["/nonexistent/bin/python", "-m", "ipykernel_launcher"])
+    assert not runner.runs_this_python([])
+
+
+def _kernel_python() -> str:
+    nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("import sys\nsys.executable")])
+    runner.execute_notebook(nb, timeout=60)
+    return nb.cells[0].outputs[0]["data"]["text/plain"].strip("'\"")
+
+
+@pytest.mark.slow
+def test_the_kernel_is_this_python():
+    assert _kernel_python() == sys.executable
+
+
+@pytest.mark.slow
+def test_a_kernelspec_of_another_python_is_replaced_by_this_one(monkeypatch):
+    monkeypatch.setattr(runner, "runs_this_python", lambda argv: False)
+    assert _kernel_python() == sys.executable
+
+
+# ---------------------------------------------------------------------- executed at small size
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", runner.NOTEBOOKS)
+def test_each_notebook_runs_at_small_size_and_draws_its_figures(tmp_path, name):
+    out = tmp_path / "analysis"
+    assert runner.main(["--size", "small", "--out", str(out), "--only", name]) == 0
+    html = (out / f"{name}.html").read_text(encoding="utf-8")
+    # Every figure is shown in the HTML too, and no cell failed.
+    assert html.count("data:image/png;base64") >= len(FIGURES[name])
+    assert "Traceback" not in html
+    for figure in FIGURES[name]:
+        path = out / f"{figure}.png"
+        assert path.is_file(), f"{figure}.png was not written"
+        image = matplotlib.image.imread(path)
+        assert image.shape[0] > 200 and image.shape[1] > 400
+        ink = np.abs(image[..., :3] - 1.0).max(axis=-1) > 0.1
+        assert ink.mean() > 0.02, f"{figure}.png is blank"
+        assert len(np.unique(image[..., :3].reshape(-1, 3), axis=0)) > 50
+        for colour in COLOURS[figure]:
+            assert _pixels_near(image, colour) >= 20, f"{figure}.png shows no {colour}"
+    if name == "foraging_efficiency":
+        runs = pd.read_csv(out / "foraging_runs.csv")
+        # The small sweep still covers every strategy and sharing mode, over 3 sizes x 2 seeds.
+        assert len(runs) == 4 * 3 * 3 * 2
+        assert set(runs.strategy) == {"explorer", "random", "bug2", "omniscient"}
+        assert set(runs.sharing) == {"none", "patches", "maps"}
+        assert (runs.steps <= 100).all() and (runs.food_delivered >= 0).all()
+        trips = pd.read_csv(out / "foraging_trips.csv")
+        assert len(trips) > 0 and (trips.return_ratio >= 1 - 1e-9).all()
+    else:
+        trips = pd.read_csv(out / "exploration_trips.csv")
+        assert len(trips) == 3 * 1 * 2
+        assert trips.reached.all() and trips.home.all()
+        assert (trips.out_ratio >= 1 - 1e-9).all() and (trips.return_ratio >= 1 - 1e-9).all()
+        assert np.allclose(trips.back, trips.known)  # the way home is the known optimum
+
+
+def test_notebooks_are_found_beside_the_runner():
+    for name in runner.NOTEBOOKS:
+        assert Path(runner.notebook_path(name)).is_file()
