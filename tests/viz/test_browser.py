@@ -157,7 +157,20 @@ def test_page_steps_plays_and_shows_a_foragers_memory(tmp_path):
             f"{CHROMIUM} is missing: the browser test drives Debian's Chromium "
             "(`make test` installs it: apt-get install chromium)"
         )
+    from playwright.sync_api import Error as PlaywrightError
     from playwright.sync_api import expect, sync_playwright
+
+    def shot(locator) -> bytes:
+        """A screenshot of the map, again if the image was replaced meanwhile: the page swaps
+        the map's <img> whenever it redraws, which can detach the one being captured."""
+        deadline = time.monotonic() + UI_TIMEOUT_MS / 1000
+        while True:
+            try:
+                return locator.screenshot()
+            except PlaywrightError:
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(0.2)
 
     port = _free_loopback_port()
     server = _Server(tmp_path / "viz.log", port)
@@ -187,7 +200,7 @@ def test_page_steps_plays_and_shows_a_foragers_memory(tmp_path):
                 # The map shows the obstacles, in their colour.
                 map_image = page.locator(".colony-map img")
                 expect(map_image).to_be_visible()
-                plain = map_image.screenshot()
+                plain = shot(map_image)
                 assert _share_of(plain, OBSTACLE_COLOR) > 0.05
 
                 # Play runs the model; Pause stops it.
@@ -201,14 +214,14 @@ def test_page_steps_plays_and_shows_a_foragers_memory(tmp_path):
                 assert steps() == paused_at
 
                 # Picking a forager lays its memory over the map.
-                before = map_image.screenshot()
+                before = shot(map_image)
                 page.locator(".colony-panel .v-select").click()
                 page.get_by_role("option", name="3", exact=True).click()
                 expect(page.locator(".colony-panel")).to_contain_text("explored area")
                 expect(page.locator(".colony-panel")).to_contain_text("Forager 3")
                 deadline = time.monotonic() + UI_TIMEOUT_MS / 1000
                 while True:
-                    after = map_image.screenshot()
+                    after = shot(map_image)
                     if _changed_share(before, after) > 0.01 or time.monotonic() > deadline:
                         break
                     page.wait_for_timeout(200)
