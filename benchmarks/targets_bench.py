@@ -798,7 +798,7 @@ def measure_bytes(
     coverage = cov.measure()
     got = bytes_per_forager(explorer)
     value = max(got["reachable"], got["traced"]) if math.isfinite(got["traced"]) else math.inf
-    g = explorer.links.nx_graph
+    links = explorer.links
     rows = [
         Target(
             f"MiB held per forager ({terrain.n_vertices:,} vertices, "
@@ -828,7 +828,7 @@ def measure_bytes(
         [
             "bytes: memory nodes / link graph nodes, links",
             f"{memory.vertex_nodes().size:,} vertex + {memory.cut_node_ids().size:,} cut / "
-            f"{g.number_of_nodes():,}, {g.number_of_edges():,}",
+            f"{links.n_nodes:,}, {links.n_links:,}",
         ],
         [
             "bytes: terrain + tables built, walk and explorer (wall s)",

@@ -59,15 +59,31 @@ turning point to the current position) grows, so it is tested every update and i
 not stored, as `TerrainMemory.covers_segment` does. When a candidate is covered it becomes a link
 (after test (a) for cut-node pairs) and its record is dropped.
 
-State held (per explorer) grows with what was seen: dicts keyed by node and by node pair, arrays
-of the pending candidates; no terrain-sized table. The terrain-wide TPN and TPI are shared.
+Storage of the links (compact)
+==============================
+
+Every link between two vertex nodes is a TPN pair (test (a) is TPN, and the chain links along
+edges are TPN pairs too), so the links between vertex nodes are one bit per TPN pair
+(``m / 8`` bytes, allocated with the first such link), found from either end through a
+terrain-wide map from TPN CSR entry to pair index (`_tpn_index`, shared by every explorer of the
+terrain, with the pairs' lengths as `math.dist` gives them, so that a link's length is exactly the
+one the explorer computed). Links with a cut node or a trail node at one end (and, defensively,
+a vertex pair that is not in TPN or whose length differs) are kept in a small dict of dicts
+``{u: {w: length}}`` holding both directions. `graph` and `nx_graph` build a networkx graph on
+demand; the planner searches the bits and the dicts directly (`LinkGraph.shortest_through`).
+
+State held (per explorer) grows with what was seen, except the ``m / 8`` bytes of link bits:
+dicts keyed by node and by node pair, arrays of the pending candidates. The terrain-wide TPN and
+TPI are shared.
 """
 
 from __future__ import annotations
 
 import itertools
 import math
+import sys
 import time
+import weakref
 from dataclasses import dataclass, field
 from enum import IntEnum
 from typing import TYPE_CHECKING, Any
@@ -96,6 +112,87 @@ __all__ = [
 
 # Above this many capsules to test, candidates come from the capsule index, not box tests.
 _INDEX_FROM = 64
+
+# Labels of the temporary end nodes in the paths `LinkGraph.shortest_through` returns (the same
+# as `colony.explorer.planner.START` and ``GOAL``).
+START = "start"
+GOAL = "goal"
+
+
+# ---------------------------------------------------------------------- the shared TPN index
+
+
+@dataclass(frozen=True)
+class _TpnIndex:
+    """Terrain-wide look-ups over TPN pairs, shared by every explorer (see `_tpn_index`).
+
+    Attributes:
+        entry_pair: ``(2 m,)`` int32: the pair index of each CSR entry (both directions).
+        lengths: ``(m,)`` float64: each pair's length as `math.dist` of the vertices' points.
+    """
+
+    entry_pair: np.ndarray
+    lengths: np.ndarray
+
+
+# Keyed by the (immutable, identity-hashed) `Visibility`: built once per terrain, dropped with it.
+_TPN_INDEX: weakref.WeakKeyDictionary[Any, _TpnIndex] = weakref.WeakKeyDictionary()
+
+
+def _tpn_index(terrain: Any) -> _TpnIndex:
+    """The shared `_TpnIndex` of a terrain's TPN, built on first use."""
+    vis = terrain.visibility
+    got = _TPN_INDEX.get(vis)
+    if got is not None:
+        return got
+    n = int(vis.n_vertices)
+    rows = np.repeat(np.arange(n, dtype=np.int64), np.diff(vis.indptr))
+    cols = vis.indices.astype(np.int64)
+    keys = np.minimum(rows, cols) * n + np.maximum(rows, cols)
+    pairs = vis.pairs.astype(np.int64)
+    pair_keys = pairs[:, 0] * n + pairs[:, 1]  # ascending: the pairs are lexicographic
+    entry_pair = np.searchsorted(pair_keys, keys).astype(np.int32)
+    # The explorer's link lengths are `math.dist` of the float points; numpy's hypot may differ
+    # in the last bit, and the planner must return today's lengths exactly.
+    pts = terrain.vertices.tolist()
+    dist = math.dist
+    lengths = np.array([dist(pts[i], pts[j]) for i, j in vis.pairs.tolist()], dtype=np.float64)
+    entry_pair.setflags(write=False)
+    lengths.setflags(write=False)
+    got = _TpnIndex(entry_pair, lengths)
+    _TPN_INDEX[vis] = got
+    return got
+
+
+@njit
+def _find_pair(indptr, indices, entry_pair, a, b):  # pragma: no cover - compiled
+    """The TPN pair index of vertices ``a``, ``b`` (``-1``: not a TPN pair)."""
+    lo, hi = indptr[a], indptr[a + 1]
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if indices[mid] < b:
+            lo = mid + 1
+        else:
+            hi = mid
+    if lo < indptr[a + 1] and indices[lo] == b:
+        return entry_pair[lo]
+    return -1
+
+
+@njit
+def _set_pairs(bits, indptr, indices, entry_pair, lengths, v):  # pragma: no cover - compiled
+    """``(neighbours, lengths)`` of the vertex-vertex links of vertex ``v`` (row order)."""
+    lo, hi = indptr[v], indptr[v + 1]
+    nb = np.empty(hi - lo, dtype=np.int64)
+    ln = np.empty(hi - lo, dtype=np.float64)
+    k = 0
+    for e in range(lo, hi):
+        p = entry_pair[e]
+        if bits[p >> 3] & (1 << (p & 7)):
+            nb[k] = indices[e]
+            ln[k] = lengths[p]
+            k += 1
+    return nb[:k], ln[:k]
 
 
 class LinkState(IntEnum):
@@ -408,7 +505,14 @@ class LinkGraph:
         self.terrain = memory.terrain
         self._n = self.terrain.n_vertices
         self._vis = self.terrain.visibility if self._n else None
-        self._g = nx.Graph()
+        self._tpn: _TpnIndex | None = None  # the shared TPN index (with the first vertex link)
+        self._bits = bytearray()  # one bit per TPN pair: linked (allocated with the first link)
+        self._dyn: dict[int, dict[int, float]] = {}  # other links, both directions
+        # Vertices that are nodes of the graph (networkx's: linked once, or a start link's end;
+        # a vertex stays a node when its links are dropped), one byte each.
+        self._in_graph = bytearray(self._n)
+        self._ghosts: set[int] = set()  # other ids a start link made nodes (networkx did)
+        self._n_links = 0
         self._pos: dict[int, tuple[float, float]] = {}
         self._vertices: set[int] = set()
         self._vertex_at: dict[tuple[float, float], int] = {}
@@ -443,8 +547,13 @@ class LinkGraph:
 
     @property
     def nx_graph(self) -> nx.Graph:
-        """The live networkx graph (do not modify; `graph` gives a copy)."""
-        return self._g
+        """A networkx snapshot of the links (a copy, built on every access: costly).
+
+        Trail links are not verified first (`graph` verifies them, and adds the positions).
+        Changing it changes nothing here. For cheap queries use `has_node`, `has_link`,
+        `links`, `edges` and `n_links`.
+        """
+        return self._to_nx(pos=False)
 
     def graph(self) -> nx.Graph:
         """A copy of the link graph: nodes as described above, ``weight`` = segment length.
@@ -452,9 +561,66 @@ class LinkGraph:
         Node attribute ``pos`` holds each node's ``(x, y)``. Reflects the last `update`.
         """
         self.verify_all()
-        g = self._g.copy()
-        nx.set_node_attributes(g, {u: self._pos[u] for u in g.nodes}, "pos")
+        return self._to_nx(pos=True)
+
+    def _to_nx(self, *, pos: bool) -> nx.Graph:
+        g = nx.Graph()
+        nodes = [int(v) for v in np.flatnonzero(np.frombuffer(self._in_graph, np.uint8))]
+        nodes += list(self._cuts)
+        nodes += list(range(-1, self._next_trail, -1))
+        nodes += sorted(self._ghosts)
+        if pos:
+            g.add_nodes_from((u, {"pos": self._pos[u]}) for u in nodes)
+        else:
+            g.add_nodes_from(nodes)
+        g.add_weighted_edges_from(self.edges(data=True))
         return g
+
+    def has_node(self, node: Any) -> bool:
+        """Whether ``node`` is a node of the graph (`nx_graph`'s nodes, without building it)."""
+        if not isinstance(node, int | np.integer):
+            return False
+        node = int(node)
+        if 0 <= node < self._n:
+            return bool(self._in_graph[node])
+        if node < 0 and node > self._next_trail:
+            return True
+        return node in self._cuts or node in self._ghosts
+
+    @property
+    def n_nodes(self) -> int:
+        """Number of nodes (`has_node`), without building a graph."""
+        return (
+            self._in_graph.count(1) + len(self._cuts) + (-1 - self._next_trail) + len(self._ghosts)
+        )
+
+    @property
+    def n_links(self) -> int:
+        """Number of links (as of the last `update`)."""
+        return self._n_links
+
+    def edges(self, data: bool = False) -> Any:
+        """Iterate over the links: ``(u, w)``, or ``(u, w, length)`` with ``data``.
+
+        Vertex-vertex links first (``u < w``), then the others (each once).
+        """
+        if self._bits and self._tpn is not None:
+            vis = self._vis
+            assert vis is not None
+            bits = np.unpackbits(np.frombuffer(self._bits, np.uint8), bitorder="little")
+            idx = np.flatnonzero(bits[: vis.n_pairs])
+            pairs = vis.pairs[idx].tolist()
+            if data:
+                lengths = self._tpn.lengths[idx].tolist()
+                for (u, w), d in zip(pairs, lengths, strict=True):
+                    yield u, w, d
+            else:
+                for u, w in pairs:
+                    yield u, w
+        for u, row in self._dyn.items():
+            for w, d in row.items():
+                if u < w:  # both directions are held: each link once
+                    yield (u, w, d) if data else (u, w)
 
     def raw_position(self, node: int) -> tuple[float, float]:
         """A live cut node's point as the memory computes it (other nodes: `position`)."""
@@ -475,13 +641,35 @@ class LinkGraph:
 
     def has_link(self, a: int, b: int) -> bool:
         """Whether a link exists (as of the last `update`)."""
-        return self._g.has_edge(a, b)
+        if self._bits and 0 <= a < self._n and 0 <= b < self._n:
+            p = self._pair(a, b)
+            if p >= 0 and self._bits[p >> 3] & (1 << (p & 7)):
+                return True
+        row = self._dyn.get(a)
+        return row is not None and b in row
 
     def links(self, node: int) -> dict[int, float]:
         """The nodes linked to ``node`` and the lengths (as of the last `update`)."""
-        if node not in self._g:
-            return {}
-        return {v: float(d["weight"]) for v, d in self._g[node].items()}
+        out: dict[int, float] = {}
+        if self._bits and 0 <= node < self._n:
+            nb, ln = self._vertex_row(node)
+            out = dict(zip(nb.tolist(), ln.tolist(), strict=True))
+        row = self._dyn.get(node)
+        if row:
+            out.update(row)
+        return out
+
+    def _pair(self, a: int, b: int) -> int:
+        """TPN pair index of two vertices (``-1``: not a pair)."""
+        vis = self._vis
+        assert vis is not None and self._tpn is not None
+        return int(_find_pair(vis.indptr, vis.indices, self._tpn.entry_pair, a, b))
+
+    def _vertex_row(self, v: int) -> tuple[np.ndarray, np.ndarray]:
+        vis = self._vis
+        assert vis is not None and self._tpn is not None
+        bits = np.frombuffer(self._bits, np.uint8)
+        return _set_pairs(bits, vis.indptr, vis.indices, self._tpn.entry_pair, self._tpn.lengths, v)
 
     @property
     def n_pending(self) -> int:
@@ -492,7 +680,7 @@ class LinkGraph:
         """The state of the candidate link between two nodes (as of the last `update`)."""
         if a == b:
             return LinkState.IMPOSSIBLE
-        if self._g.has_edge(a, b):
+        if self.has_link(a, b):
             return LinkState.EXISTS
         i, j = (a, b) if a < b else (b, a)
         if i < 0 or (i >= self._n and j >= self._n):
@@ -586,7 +774,6 @@ class LinkGraph:
                 self._cuts[c] = cut
                 self._pos[c] = p
                 self._of_cut[c] = set()
-                self._g.add_node(c)
                 for v in cut.column:
                     if v in self._vertices:
                         self._add_candidate(v, c)
@@ -598,7 +785,7 @@ class LinkGraph:
                 0 <= link < self._n
                 and link in self._vertices
                 and link not in cut.failed
-                and not self._g.has_edge(c, link)
+                and not self.has_link(c, link)
             ):
                 self.stats["free_tests"] += 1
                 if self.terrain.is_free(cut.position, self._pos[link]):
@@ -629,8 +816,12 @@ class LinkGraph:
     def _drop_cut(self, c: int) -> None:
         for key in self._of_cut.pop(c, set()):
             self._free_slot(key)
-        if c in self._g:
-            self._g.remove_node(c)
+        for w in self._dyn.pop(c, {}):
+            row = self._dyn[w]
+            del row[c]
+            if not row:
+                del self._dyn[w]
+            self._n_links -= 1
         self._cuts.pop(c, None)
         self._pos.pop(c, None)
 
@@ -644,7 +835,6 @@ class LinkGraph:
             self._next_trail -= 1
             self._trail_at[p] = t
             self._pos[t] = p
-            self._g.add_node(t)
         return t
 
     def _index_capsules(self, caps: np.ndarray) -> _CapsuleIndex | None:
@@ -687,7 +877,7 @@ class LinkGraph:
         for row in caps[self._trail_caps :].tolist():
             a, b = (row[0], row[1]), (row[2], row[3])
             ia, ib = self._trail_node(a), self._trail_node(b)
-            if ia == ib or self._g.has_edge(ia, ib):
+            if ia == ib or self.has_link(ia, ib):
                 continue
             # Walked, so free up to rounding: checked when a path uses it (`verify_path`).
             self._add_link(ia, ib, math.dist(a, b))
@@ -726,8 +916,7 @@ class LinkGraph:
 
     def drop_link(self, a: int, b: int) -> None:
         """Remove a link that proved not walkable (never re-added)."""
-        if self._g.has_edge(a, b):
-            self._g.remove_edge(a, b)
+        self._remove_link(a, b)
         i, j = (a, b) if a < b else (b, a)
         if j >= self._n and j in self._cuts:
             self._cuts[j].failed.add(i)
@@ -739,13 +928,50 @@ class LinkGraph:
         key = (a, b) if a < b else (b, a)
         if key in self._slot:
             self._free_slot(key)
-        if not self._g.has_edge(a, b):
-            self._g.add_edge(a, b, weight=float(length))
-            self.stats["links"] += 1
+        if self.has_link(a, b):
+            return  # the first length stays (as networkx's add-if-absent did)
+        length = float(length)
+        self.stats["links"] += 1
+        self._n_links += 1
+        n = self._n
+        for u in (a, b):
+            if 0 <= u < n:
+                self._in_graph[u] = 1
+        if 0 <= a < n and 0 <= b < n:
+            if self._tpn is None:
+                self._tpn = _tpn_index(self.terrain)
+            p = self._pair(a, b)
+            # A TPN pair whose length is the shared one is a bit; anything else (not expected:
+            # every vertex-vertex link is a TPN pair of that length) goes to the dicts.
+            if p >= 0 and length == float(self._tpn.lengths[p]):
+                if not self._bits:
+                    self._bits = bytearray((len(self._tpn.lengths) + 7) // 8)
+                self._bits[p >> 3] |= 1 << (p & 7)
+                return
+        self._dyn.setdefault(a, {})[b] = length
+        self._dyn.setdefault(b, {})[a] = length
+
+    def _remove_link(self, a: int, b: int) -> None:
+        """Remove a link if it exists (its end nodes stay nodes, as in networkx)."""
+        if self._bits and 0 <= a < self._n and 0 <= b < self._n:
+            p = self._pair(a, b)
+            if p >= 0 and self._bits[p >> 3] & (1 << (p & 7)):
+                self._bits[p >> 3] &= ~(1 << (p & 7)) & 0xFF
+                self._n_links -= 1
+                return
+        row = self._dyn.get(a)
+        if row is None or b not in row:
+            return
+        for u, w in ((a, b), (b, a)):
+            r = self._dyn[u]
+            del r[w]
+            if not r:
+                del self._dyn[u]
+        self._n_links -= 1
 
     def _add_candidate(self, i: int, j: int) -> None:
         key = (i, j) if i < j else (j, i)
-        if key in self._slot or key in self._failed or self._g.has_edge(*key):
+        if key in self._slot or key in self._failed or self.has_link(*key):
             return
         if key[1] >= self._n and key[0] in self._cuts[key[1]].failed:
             return
@@ -916,18 +1142,329 @@ class LinkGraph:
                 out[c] = math.dist(p, self._pos[c])
         return out
 
+    # ------------------------------------------------------------------ shortest paths
+
+    def shortest_through(
+        self,
+        start_links: dict[Any, float],
+        goal_links: dict[Any, float],
+        direct: float | None = None,
+    ) -> tuple[float, list[Any]]:
+        """Dijkstra from a temporary start node to a temporary goal node (paper, section 5).
+
+        The same search as ``networkx.bidirectional_dijkstra`` on the graph with the two
+        temporary nodes added (`START` linked to ``start_links``, `GOAL` to those of
+        ``goal_links`` that are nodes, ``direct`` a start-goal link), step for step, so it
+        returns the same length; among equally short paths it may pick another (the order in
+        which a node's links are looked at differs). It runs over the link bits and the dicts
+        (`_bidirectional`); nothing is added to the graph, except that, as with networkx, a
+        start link's end that was not a node becomes one.
+
+        Returns:
+            ``(length, nodes)`` with ``nodes`` from `START` to `GOAL`, or ``(inf, [])``.
+        """
+        if not (start_links or direct is not None) or not (goal_links or direct is not None):
+            return math.inf, []
+        n = self._n
+        # Compact ids: vertices are themselves; other nodes follow, then START and GOAL.
+        extra: dict[Any, int] = {}
+        for u in self._dyn:
+            if not 0 <= u < n:
+                extra[u] = n + len(extra)
+        for u in start_links:
+            if not (isinstance(u, int | np.integer) and 0 <= u < n) and u not in extra:
+                extra[u] = n + len(extra)
+        for u in start_links:  # networkx's add_edge made them nodes, for good
+            if not self.has_node(u):
+                if isinstance(u, int | np.integer) and 0 <= u < n:
+                    self._in_graph[int(u)] = 1
+                else:
+                    self._ghosts.add(u)
+        goal = [(u, w) for u, w in goal_links.items() if self.has_node(u)]
+        for u, _ in goal:
+            if not (isinstance(u, int | np.integer) and 0 <= u < n) and u not in extra:
+                extra[u] = n + len(extra)
+        k = len(extra)
+        s_idx, g_idx = n + k, n + k + 1
+        total = n + k + 2
+
+        def ix(u: Any) -> int:
+            return int(u) if isinstance(u, int | np.integer) and 0 <= u < n else extra[u]
+
+        # The dicts as a CSR over the compact ids.
+        counts = np.zeros(total + 1, dtype=np.int64)
+        src: list[int] = []
+        dst: list[int] = []
+        wts: list[float] = []
+        for u, row in self._dyn.items():
+            iu = ix(u)
+            for w, d in row.items():
+                src.append(iu)
+                dst.append(ix(w))
+                wts.append(d)
+        src_a = np.array(src, dtype=np.int64)
+        order = np.argsort(src_a, kind="stable")
+        np.cumsum(np.bincount(src_a, minlength=total), out=counts[1:])
+        dyn_nbr = np.array(dst, dtype=np.int64)[order]
+        dyn_w = np.array(wts, dtype=np.float64)[order]
+        s_nodes = np.array([ix(u) for u in start_links], dtype=np.int64)
+        s_w = np.array([float(w) for w in start_links.values()], dtype=np.float64)
+        g_nodes = np.array([ix(u) for u, _ in goal], dtype=np.int64)
+        g_w = np.array([float(w) for _, w in goal], dtype=np.float64)
+        vis = self._vis
+        if self._bits and self._tpn is not None and vis is not None:
+            indptr, indices = vis.indptr, vis.indices
+            entry_pair, lengths = self._tpn.entry_pair, self._tpn.lengths
+            bits = np.frombuffer(self._bits, np.uint8)
+        else:
+            indptr, indices = np.zeros(n + 1, np.int64), np.zeros(0, np.int32)
+            entry_pair, lengths = np.zeros(0, np.int32), np.zeros(0)
+            bits = np.zeros(0, np.uint8)
+        length, path = _bidirectional(
+            n,
+            indptr,
+            indices,
+            entry_pair,
+            lengths,
+            bits,
+            counts,
+            dyn_nbr,
+            dyn_w,
+            s_nodes,
+            s_w,
+            g_nodes,
+            g_w,
+            math.nan if direct is None else float(direct),
+            s_idx,
+            g_idx,
+        )
+        if path.size == 0:
+            return math.inf, []
+        back = {i: u for u, i in extra.items()}
+        back[s_idx], back[g_idx] = START, GOAL
+        return float(length), [u if u < n else back[u] for u in path.tolist()]
+
     # ------------------------------------------------------------------ sizes
 
     def nbytes(self) -> int:
-        """An estimate of the bytes held (arrays, dicts, the networkx graph)."""
-        total = self._seg.nbytes + self._tested.nbytes
-        total += 100 * (len(self._slot) + len(self._pos) + len(self._cuts))
-        total += 200 * self._g.number_of_edges() + 150 * self._g.number_of_nodes()
-        for c in self._cuts.values():
-            total += 60 * len(c.column)
-        if self._index is not None:
-            total += sum(a.nbytes for a in (*self._index._cells, *self._index._caps))
-        return int(total)
+        """Bytes held, counted: every container and array this graph owns, deeply (the memory,
+        the terrain and its shared tables excluded). Walks the objects: for reports, not loops.
+        """
+        shared = {id(self.memory), id(self.terrain), id(self._vis), id(self._tpn)}
+        roots = [v for k, v in vars(self).items() if id(v) not in shared]
+        return _deep_size(roots, shared) + sys.getsizeof(self)
+
+
+def _deep_size(roots: list[Any], skip: set[int]) -> int:
+    """`sys.getsizeof` summed over the objects reachable from ``roots`` (each once), with numpy
+    arrays' data (views count their base) and without classes, functions and ``skip``."""
+    seen = set(skip)
+    stack = list(roots)
+    total = 0
+    while stack:
+        obj = stack.pop()
+        if id(obj) in seen or obj is None or isinstance(obj, type):
+            continue
+        seen.add(id(obj))
+        total += sys.getsizeof(obj)
+        if isinstance(obj, np.ndarray):
+            if obj.base is not None:
+                stack.append(obj.base)
+        elif isinstance(obj, dict):
+            stack.extend(obj.keys())
+            stack.extend(obj.values())
+        elif isinstance(obj, list | tuple | set | frozenset):
+            stack.extend(obj)
+        elif hasattr(obj, "__dict__") and not callable(obj):
+            stack.append(vars(obj))
+    return total
+
+
+@njit
+def _heap_push(hd, hc, hn, size, d, c, v):  # pragma: no cover - compiled
+    """Push ``(d, c, v)`` on a binary min-heap ordered by ``(d, c)`` (arrays doubled when full)."""
+    if size == hd.shape[0]:
+        hd = np.concatenate((hd, np.empty(size, dtype=np.float64)))
+        hc = np.concatenate((hc, np.empty(size, dtype=np.int64)))
+        hn = np.concatenate((hn, np.empty(size, dtype=np.int64)))
+    i = size
+    while i > 0:
+        parent = (i - 1) // 2
+        if hd[parent] < d or (hd[parent] == d and hc[parent] < c):
+            break
+        hd[i], hc[i], hn[i] = hd[parent], hc[parent], hn[parent]
+        i = parent
+    hd[i], hc[i], hn[i] = d, c, v
+    return hd, hc, hn, size + 1
+
+
+@njit
+def _heap_pop(hd, hc, hn, size):  # pragma: no cover - compiled
+    """Pop the least ``(d, c)``; returns ``(d, v, size)``."""
+    d0, v0 = hd[0], hn[0]
+    size -= 1
+    d, c, v = hd[size], hc[size], hn[size]
+    i = 0
+    while True:
+        child = 2 * i + 1
+        if child >= size:
+            break
+        r = child + 1
+        if r < size and (hd[r] < hd[child] or (hd[r] == hd[child] and hc[r] < hc[child])):
+            child = r
+        if d < hd[child] or (d == hd[child] and c < hc[child]):
+            break
+        hd[i], hc[i], hn[i] = hd[child], hc[child], hn[child]
+        i = child
+    if size > 0:
+        hd[i], hc[i], hn[i] = d, c, v
+    return d0, v0, size
+
+
+@njit
+def _bidirectional(
+    n,
+    indptr,
+    indices,
+    entry_pair,
+    lengths,
+    bits,
+    dyn_ptr,
+    dyn_nbr,
+    dyn_w,
+    s_nodes,
+    s_w,
+    g_nodes,
+    g_w,
+    direct,
+    s_idx,
+    g_idx,
+):  # pragma: no cover - compiled
+    """``networkx.bidirectional_dijkstra`` from ``s_idx`` to ``g_idx``, over compact ids.
+
+    A node's links: for a vertex, its TPN row masked by ``bits``; then its row of the dicts'
+    CSR; then START and GOAL when it is linked to them (``s_nodes``, ``g_nodes``); START's and
+    GOAL's links are those lists (and ``direct`` between them unless NaN). The control flow is
+    networkx's: alternate directions, a shared push counter breaking ties in the heaps, stop when
+    a node is settled from both sides; the best meeting seen so far is the answer.
+
+    Returns:
+        ``(length, path)``: the path as compact ids from START to GOAL (empty: none).
+    """
+    total = g_idx + 1
+    inf = np.inf
+    to_s = np.full(total, inf)
+    to_g = np.full(total, inf)
+    for q in range(s_nodes.shape[0]):
+        to_s[s_nodes[q]] = s_w[q]
+    for q in range(g_nodes.shape[0]):
+        to_g[g_nodes[q]] = g_w[q]
+    has_direct = not np.isnan(direct)
+    seen = np.full((2, total), inf)
+    done = np.zeros((2, total), dtype=np.bool_)
+    pred = np.full((2, total), -1, dtype=np.int64)
+    hd0 = np.empty(64, dtype=np.float64)
+    hc0 = np.empty(64, dtype=np.int64)
+    hn0 = np.empty(64, dtype=np.int64)
+    hd1 = np.empty(64, dtype=np.float64)
+    hc1 = np.empty(64, dtype=np.int64)
+    hn1 = np.empty(64, dtype=np.int64)
+    size0, size1 = 0, 0
+    counter = 0
+    seen[0, s_idx] = 0.0
+    seen[1, g_idx] = 0.0
+    hd0, hc0, hn0, size0 = _heap_push(hd0, hc0, hn0, size0, 0.0, counter, s_idx)
+    counter += 1
+    hd1, hc1, hn1, size1 = _heap_push(hd1, hc1, hn1, size1, 0.0, counter, g_idx)
+    counter += 1
+    nb = np.empty(64, dtype=np.int64)
+    wt = np.empty(64, dtype=np.float64)
+    finaldist = inf
+    meet = -1
+    direction = 1
+    while size0 > 0 and size1 > 0:
+        direction = 1 - direction
+        if direction == 0:
+            dist, v, size0 = _heap_pop(hd0, hc0, hn0, size0)
+        else:
+            dist, v, size1 = _heap_pop(hd1, hc1, hn1, size1)
+        if done[direction, v]:
+            continue
+        done[direction, v] = True
+        if done[1 - direction, v]:
+            out = []
+            u = meet
+            while u != -1:
+                out.append(u)
+                u = pred[0, u]
+            out.reverse()
+            u = pred[1, meet]
+            while u != -1:
+                out.append(u)
+                u = pred[1, u]
+            return finaldist, np.array(out, dtype=np.int64)
+        # The links of v, in a scratch list.
+        m = 0
+        if v == s_idx or v == g_idx:
+            ends, ws = (s_nodes, s_w) if v == s_idx else (g_nodes, g_w)
+            need = ends.shape[0] + 1
+            if nb.shape[0] < need:
+                nb = np.empty(2 * need, dtype=np.int64)
+                wt = np.empty(2 * need, dtype=np.float64)
+            for q in range(ends.shape[0]):
+                nb[m] = ends[q]
+                wt[m] = ws[q]
+                m += 1
+            if has_direct:
+                nb[m] = g_idx if v == s_idx else s_idx
+                wt[m] = direct
+                m += 1
+        else:
+            need = dyn_ptr[v + 1] - dyn_ptr[v] + 2
+            if v < n:
+                need += indptr[v + 1] - indptr[v]
+            if nb.shape[0] < need:
+                nb = np.empty(2 * need, dtype=np.int64)
+                wt = np.empty(2 * need, dtype=np.float64)
+            if v < n and bits.shape[0] > 0:
+                for e in range(indptr[v], indptr[v + 1]):
+                    p = entry_pair[e]
+                    if bits[p >> 3] & (1 << (p & 7)):
+                        nb[m] = indices[e]
+                        wt[m] = lengths[p]
+                        m += 1
+            for e in range(dyn_ptr[v], dyn_ptr[v + 1]):
+                nb[m] = dyn_nbr[e]
+                wt[m] = dyn_w[e]
+                m += 1
+            if to_s[v] < inf:
+                nb[m] = s_idx
+                wt[m] = to_s[v]
+                m += 1
+            if to_g[v] < inf:
+                nb[m] = g_idx
+                wt[m] = to_g[v]
+                m += 1
+        for q in range(m):
+            w = nb[q]
+            vw = dist + wt[q]
+            if done[direction, w]:
+                continue  # (networkx raises here on a negative weight; lengths are not)
+            if vw < seen[direction, w]:
+                seen[direction, w] = vw
+                if direction == 0:
+                    hd0, hc0, hn0, size0 = _heap_push(hd0, hc0, hn0, size0, vw, counter, w)
+                else:
+                    hd1, hc1, hn1, size1 = _heap_push(hd1, hc1, hn1, size1, vw, counter, w)
+                counter += 1
+                pred[direction, w] = v
+                other = seen[1 - direction, w]
+                if other < inf:
+                    fw = vw + other
+                    if meet == -1 or finaldist > fw:
+                        finaldist = fw
+                        meet = w
+    return inf, np.zeros(0, dtype=np.int64)
 
 
 def link_graph(memory: TerrainMemory) -> nx.Graph:

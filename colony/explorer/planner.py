@@ -106,7 +106,7 @@ from typing import TYPE_CHECKING, Any
 import networkx as nx
 import numpy as np
 
-from colony.explorer.links import cut_point
+from colony.explorer.links import LinkGraph, cut_point
 from colony.explorer.memory import EdgeState
 from colony.geometry.pip import points_in_ring
 from colony.geometry.primitives import orient2d_scalar
@@ -115,7 +115,6 @@ from colony.terrain.grid import TileType
 from colony.terrain.tangent import tangent_mask
 
 if TYPE_CHECKING:
-    from colony.explorer.links import LinkGraph
     from colony.explorer.memory import TerrainMemory
     from colony.terrain.terrain import Terrain
 
@@ -421,25 +420,27 @@ def shortest_verified(
 ) -> tuple[float, list[Any]]:
     """`shortest_through` on the link graph, until the path's trail links are all verified."""
     for _ in range(64):
-        length, nodes = shortest_through(links.nx_graph, start_links, goal_links, direct)
+        length, nodes = links.shortest_through(start_links, goal_links, direct)
         if not nodes or links.verify_path(nodes[1:-1]):
             return length, nodes
     return math.inf, []  # pragma: no cover - a walked trail is almost always free
 
 
 def shortest_through(
-    graph: nx.Graph,
+    graph: nx.Graph | LinkGraph,
     start_links: dict[int, float],
     goal_links: dict[int, float],
     direct: float | None = None,
 ) -> tuple[float, list[Any]]:
     """Dijkstra from a temporary start node to a temporary goal node through ``graph``.
 
-    The two temporary nodes (``"start"``, ``"goal"``) are added, the path is found with
-    ``networkx.bidirectional_dijkstra`` (weights ``weight``), and they are removed again.
+    For a networkx graph, the two temporary nodes (``"start"``, ``"goal"``) are added, the path
+    is found with ``networkx.bidirectional_dijkstra`` (weights ``weight``), and they are removed
+    again. A `LinkGraph` runs the same search over its compact links, without networkx
+    (`LinkGraph.shortest_through`: the same lengths).
 
     Args:
-        graph: The link graph (modified only for the duration of the call).
+        graph: The link graph (a networkx graph is modified only for the duration of the call).
         start_links: ``{node: length}`` of the start node.
         goal_links: ``{node: length}`` of the goal node.
         direct: Length of a direct start-goal link, if there is one.
@@ -447,6 +448,8 @@ def shortest_through(
     Returns:
         ``(length, nodes)`` with ``nodes`` from ``"start"`` to ``"goal"``, or ``(inf, [])``.
     """
+    if isinstance(graph, LinkGraph):
+        return graph.shortest_through(start_links, goal_links, direct)
     if not (start_links or direct is not None) or not (goal_links or direct is not None):
         return math.inf, []
     graph.add_node(START)
@@ -972,7 +975,7 @@ class PathManager:
                 end = chain.nodes[0] if s == 0 else chain.nodes[-1]
                 if end not in ends:
                     continue
-                if end not in self.links.nx_graph:
+                if not self.links.has_node(end):
                     continue
                 pos = self.links.position(end)
                 length, nodes = shortest_verified(self.links, start, {end: math.dist(pos, g)})

@@ -980,7 +980,7 @@ def draw_link_graph(
     counts: dict[LinkState, int] = {}
     if LinkState.EXISTS in want:
         real, walked = [], []
-        for u, w in link_graph.nx_graph.edges():
+        for u, w in link_graph.edges():
             (walked if u < 0 or w < 0 else real).append((pos(u), pos(w)))
         counts[LinkState.EXISTS] = len(real) + len(walked)
         if walked and trail:

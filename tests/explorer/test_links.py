@@ -217,7 +217,7 @@ def test_links_agree_with_the_definition(seed):
         assert links.has_link(u, w) == ok, (u, w)
         checked += ok
     assert checked > 10
-    for u, w in links.nx_graph.edges():  # trail links too: free
+    for u, w in links.edges():  # trail links too: free
         assert free_oracle(terrain, links.position(u), links.position(w))
 
 
@@ -238,11 +238,11 @@ def test_a_new_capsule_is_tested_only_against_candidates_it_can_meet():
     assert len(memory.capsules) >= 7
     assert links.stats["capsule_pairs"] == pairs  # none of the new capsules meets a candidate
     # A capsule along the gap covers the pairs there: they become links.
-    n_links = links.nx_graph.number_of_edges()
+    n_links = links.n_links
     walk(terrain, memory, [(300, 330), (200, 50), (100, 50)], 30.0)
     links.update()
     assert links.stats["capsule_pairs"] > pairs
-    assert links.nx_graph.number_of_edges() > n_links
+    assert links.n_links > n_links
 
 
 def test_state_grows_with_what_was_seen_not_with_the_terrain():

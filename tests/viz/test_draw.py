@@ -173,7 +173,7 @@ def rich_forager(model: ColonyModel):
 
     def key(f):
         links = explorer_of(f).links
-        return (len(pending_links(links)) > 0, links.nx_graph.number_of_edges(), -f.unique_id)
+        return (len(pending_links(links)) > 0, links.n_links, -f.unique_id)
 
     return max(model.foragers, key=key)
 
@@ -351,7 +351,7 @@ def test_explorer_figure_draws_the_link_graph_of_figure_14():
         ex.step()
         out.append(tuple(ex.position))
     ex.links.update()  # our own explorer: bring its links up to date before drawing them
-    across = [(u, w) for u, w in ex.links.nx_graph.edges() if u >= 0 and w >= 0]
+    across = [(u, w) for u, w in ex.links.edges() if u >= 0 and w >= 0]
     assert len(across) >= 4
     plain = rgb(explorer_figure(terrain, ex.memory, out_path=out))
     linked = rgb(explorer_figure(terrain, ex.memory, out_path=out, link_graph=ex.links))
