@@ -508,6 +508,8 @@ class LinkGraph:
         self._tpn: _TpnIndex | None = None  # the shared TPN index (with the first vertex link)
         self._bits = bytearray()  # one bit per TPN pair: linked (allocated with the first link)
         self._dyn: dict[int, dict[int, float]] = {}  # other links, both directions
+        self._dyn_version = 0  # bumped whenever _dyn changes (its CSR form is cached)
+        self._dyn_csr: tuple[Any, ...] | None = None
         # Vertices that are nodes of the graph (networkx's: linked once, or a start link's end;
         # a vertex stays a node when its links are dropped), one byte each.
         self._in_graph = bytearray(self._n)
@@ -816,6 +818,8 @@ class LinkGraph:
     def _drop_cut(self, c: int) -> None:
         for key in self._of_cut.pop(c, set()):
             self._free_slot(key)
+        if c in self._dyn:
+            self._dyn_version += 1
         for w in self._dyn.pop(c, {}):
             row = self._dyn[w]
             del row[c]
@@ -950,6 +954,7 @@ class LinkGraph:
                 return
         self._dyn.setdefault(a, {})[b] = length
         self._dyn.setdefault(b, {})[a] = length
+        self._dyn_version += 1
 
     def _remove_link(self, a: int, b: int) -> None:
         """Remove a link if it exists (its end nodes stay nodes, as in networkx)."""
@@ -967,6 +972,7 @@ class LinkGraph:
             del r[w]
             if not r:
                 del self._dyn[u]
+        self._dyn_version += 1
         self._n_links -= 1
 
     def _add_candidate(self, i: int, j: int) -> None:
@@ -1144,6 +1150,36 @@ class LinkGraph:
 
     # ------------------------------------------------------------------ shortest paths
 
+    def _dyn_arrays(self) -> tuple[dict[Any, int], np.ndarray, np.ndarray, np.ndarray]:
+        """The dict links as a CSR over compact ids (vertices, then the dicts' other nodes in
+        the dicts' order), rebuilt only when the dicts changed since the last call."""
+        got = self._dyn_csr
+        if got is not None and got[0] == self._dyn_version:
+            return got[1], got[2], got[3], got[4]
+        n = self._n
+        extra: dict[Any, int] = {}
+        for u in self._dyn:
+            if not 0 <= u < n:
+                extra[u] = n + len(extra)
+        src: list[int] = []
+        dst: list[int] = []
+        wts: list[float] = []
+        for u, row in self._dyn.items():
+            iu = u if 0 <= u < n else extra[u]
+            for w, d in row.items():
+                src.append(iu)
+                dst.append(w if 0 <= w < n else extra[w])
+                wts.append(d)
+        total = n + len(extra)
+        src_a = np.array(src, dtype=np.int64)
+        order = np.argsort(src_a, kind="stable")
+        counts = np.zeros(total + 1, dtype=np.int64)
+        np.cumsum(np.bincount(src_a, minlength=total), out=counts[1:])
+        nbr = np.array(dst, dtype=np.int64)[order]
+        w_a = np.array(wts, dtype=np.float64)[order]
+        self._dyn_csr = (self._dyn_version, extra, counts, nbr, w_a)
+        return extra, counts, nbr, w_a
+
     def shortest_through(
         self,
         start_links: dict[Any, float],
@@ -1166,11 +1202,10 @@ class LinkGraph:
         if not (start_links or direct is not None) or not (goal_links or direct is not None):
             return math.inf, []
         n = self._n
-        # Compact ids: vertices are themselves; other nodes follow, then START and GOAL.
-        extra: dict[Any, int] = {}
-        for u in self._dyn:
-            if not 0 <= u < n:
-                extra[u] = n + len(extra)
+        # Compact ids: vertices are themselves; the dicts' other nodes follow (their CSR form is
+        # kept until the dicts change), then the temporary ends' other nodes, START and GOAL.
+        dyn_extra, dyn_counts, dyn_nbr, dyn_w = self._dyn_arrays()
+        extra = dict(dyn_extra)
         for u in start_links:
             if not (isinstance(u, int | np.integer) and 0 <= u < n) and u not in extra:
                 extra[u] = n + len(extra)
@@ -1191,22 +1226,9 @@ class LinkGraph:
         def ix(u: Any) -> int:
             return int(u) if isinstance(u, int | np.integer) and 0 <= u < n else extra[u]
 
-        # The dicts as a CSR over the compact ids.
-        counts = np.zeros(total + 1, dtype=np.int64)
-        src: list[int] = []
-        dst: list[int] = []
-        wts: list[float] = []
-        for u, row in self._dyn.items():
-            iu = ix(u)
-            for w, d in row.items():
-                src.append(iu)
-                dst.append(ix(w))
-                wts.append(d)
-        src_a = np.array(src, dtype=np.int64)
-        order = np.argsort(src_a, kind="stable")
-        np.cumsum(np.bincount(src_a, minlength=total), out=counts[1:])
-        dyn_nbr = np.array(dst, dtype=np.int64)[order]
-        dyn_w = np.array(wts, dtype=np.float64)[order]
+        counts = np.empty(total + 1, dtype=np.int64)
+        counts[: len(dyn_counts)] = dyn_counts
+        counts[len(dyn_counts) :] = dyn_counts[-1]  # the temporary nodes have no dict links
         s_nodes = np.array([ix(u) for u in start_links], dtype=np.int64)
         s_w = np.array([float(w) for w in start_links.values()], dtype=np.float64)
         g_nodes = np.array([ix(u) for u, _ in goal], dtype=np.int64)
