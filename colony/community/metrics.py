@@ -13,11 +13,11 @@ its strategy keeps a `TerrainMemory`, else the capsules of its own trajectory wi
 rows it has already united are remembered (a set of 5-tuples, so capsules merged into several
 memories by map sharing are united once), new rows are grouped into chains (consecutive rows
 sharing an end point and a radius), each chain is one ``LineString.buffer`` (the union of the
-capsules of a polyline of one radius is its buffer), and the union is kept clipped to the free
-space (rectangle minus obstacles), cell by cell, to measure it. Buffers approximate each disc by
-a polygon of ``4 * quad_segs`` sides (default 32), so coverage is low by at most about 0.6 % of
-the explored area. The model updates it every ``coverage_every`` steps and at the end
-(reporting the last value in between).
+capsules of a polyline of one radius is its buffer), and the union is intersected with the free
+space (rectangle minus obstacles) to measure it. Buffers approximate each disc by a polygon of
+``4 * quad_segs`` sides (default 32), so coverage is low by at most about 0.6 % of the explored
+area. The model updates it every ``coverage_every`` steps and at the end (reporting the last
+value in between).
 
 **Efficiency.** Food delivered per unit of distance walked by the colony, and per forager-step.
 """
@@ -120,33 +120,21 @@ def _buffer(points: np.ndarray, radius: float, quad_segs: int) -> Any:
 class CoverageTracker:
     """The union of explored areas, kept incrementally (see the module docstring).
 
-    The terrain is cut into square cells about ``CELL_RADII`` view radii wide (sized from the
-    first capsule seen), each holding the union of the explored area inside its own free space.
-    New buffers are clipped to the cells they meet and united there only, so the cost of an
-    update depends on the ground near the new capsules, not on how much of the terrain (or how
-    large a terrain) is already explored; the coverage is the sum of the cells' areas.
-
     Args:
         terrain: The terrain.
         quad_segs: Segments per quarter circle of the buffers.
     """
 
-    CELL_RADII = 10.0
-
     def __init__(self, terrain: Terrain, quad_segs: int = 8) -> None:
         self.terrain = terrain
         self.quad_segs = int(quad_segs)
-        self._obstacles = list(terrain.obstacles)
-        self._tree = shapely.STRtree(self._obstacles) if self._obstacles else None
         rect = box(0.0, 0.0, terrain.width, terrain.height)
-        whole = shapely.union_all(self._obstacles) if self._obstacles else None
-        self.free_area = float(rect.area - (0.0 if whole is None else whole.area))
+        obstacles = shapely.union_all(list(terrain.obstacles)) if terrain.n_obstacles else None
+        self.free = rect if obstacles is None else rect.difference(obstacles)
+        shapely.prepare(self.free)
+        self.free_area = float(self.free.area)
         self._seen: set[tuple[float, ...]] = set()
-        self._cell: float | None = None
-        self._ncols = self._nrows = 0
-        self._free: dict[int, Any] = {}  # cell -> its free space (made when first met)
-        self._union: dict[int, Any] = {}  # cell -> explored part of its free space
-        self._area: dict[int, float] = {}
+        self._union: Any = None
         self.value = 0.0
 
     def add(self, capsules: np.ndarray, extra: list[np.ndarray] | None = None) -> None:
@@ -175,70 +163,24 @@ class CoverageTracker:
             if open_row is not None:
                 fresh.append(tuple(np.asarray(open_row, dtype=np.float64).reshape(5).tolist()))
             for pts, r in _chains(np.array(fresh, dtype=np.float64).reshape(-1, 5)):
-                if self._cell is None:
-                    self._cells_for(r)
                 geoms.append(_buffer(pts, r, self.quad_segs))
         if not geoms:
             return
-        pieces: dict[int, list[Any]] = {}
-        for g in geoms:
-            for cell in self._cells_met(g.bounds):
-                pieces.setdefault(cell, []).append(g)
-        for cell in sorted(pieces):
-            new = shapely.union_all(pieces[cell]).intersection(self._free_of(cell))
-            old = self._union.get(cell)
-            union = new if old is None else old.union(new)
-            self._union[cell] = union
-            self._area[cell] = float(union.area)
-
-    def _cells_for(self, radius: float) -> None:
-        t = self.terrain
-        size = max(self.CELL_RADII * radius, 1e-9 * max(t.width, t.height, 1.0))
-        self._ncols = max(1, math.ceil(t.width / size))
-        self._nrows = max(1, math.ceil(t.height / size))
-        self._cell = size
-
-    def _cells_met(self, bounds: tuple[float, float, float, float]) -> list[int]:
-        assert self._cell is not None
-        size, nc, nr = self._cell, self._ncols, self._nrows
-        x0, y0, x1, y1 = bounds
-        c0 = min(max(math.floor(x0 / size), 0), nc - 1)
-        c1 = min(max(math.floor(x1 / size), 0), nc - 1)
-        r0 = min(max(math.floor(y0 / size), 0), nr - 1)
-        r1 = min(max(math.floor(y1 / size), 0), nr - 1)
-        return [r * nc + c for r in range(r0, r1 + 1) for c in range(c0, c1 + 1)]
-
-    def _free_of(self, cell: int) -> Any:
-        got = self._free.get(cell)
-        if got is None:
-            assert self._cell is not None
-            t, size = self.terrain, self._cell
-            r, c = divmod(cell, self._ncols)
-            # The last row and column end at the terrain's border (no cell reaches past it).
-            x1 = t.width if c == self._ncols - 1 else (c + 1) * size
-            y1 = t.height if r == self._nrows - 1 else (r + 1) * size
-            got = box(c * size, r * size, x1, y1)
-            if self._tree is not None:
-                near = self._tree.query(got)
-                if len(near):
-                    got = got.difference(shapely.union_all([self._obstacles[i] for i in near]))
-            self._free[cell] = got
-        return got
+        new = shapely.union_all(geoms)
+        self._union = new if self._union is None else self._union.union(new)
 
     def measure(self) -> float:
         """Coverage now: explored free area over free area (also stored in ``value``)."""
-        if self._area and self.free_area > 0:
-            measured = math.fsum(self._area[c] for c in sorted(self._area)) / self.free_area
+        if self._union is not None and self.free_area > 0:
+            measured = float(self._union.intersection(self.free).area / self.free_area)
             # The union only grows; shapely's rounding may shrink its area by an ulp or so.
             self.value = min(1.0, max(self.value, measured))
         return self.value
 
     @property
     def explored(self) -> Any:
-        """The union of explored areas inside the free space (a shapely geometry, or None)."""
-        if not self._union:
-            return None
-        return shapely.union_all([self._union[c] for c in sorted(self._union)])
+        """The union of explored areas (a shapely geometry, or None)."""
+        return self._union
 
 
 def coverage_of_capsules(terrain: Terrain, capsules: np.ndarray, quad_segs: int = 8) -> float:
