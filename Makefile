@@ -14,14 +14,10 @@ $(VENV)/.installed: $(BIN)/python pyproject.toml
 	$(BIN)/pip install --quiet -e .
 	touch $@
 
+# The tests also smoke-test the bench, whose speed reference (pyvisgraph) is the bench extra.
 $(STAMP): $(BIN)/python pyproject.toml
-	$(BIN)/pip install --quiet -e '.[dev]'
-	touch $@ $(VENV)/.installed
-
-BENCH_STAMP := $(VENV)/.installed-bench
-$(BENCH_STAMP): $(STAMP)
 	$(BIN)/pip install --quiet -e '.[dev,bench]'
-	touch $@
+	touch $@ $(VENV)/.installed
 
 # The browser test drives Debian's Chromium (never a downloaded browser build).
 CHROMIUM := /usr/bin/chromium
@@ -43,7 +39,7 @@ format: $(STAMP)
 test: lint $(CHROMIUM)
 	$(BIN)/python -m pytest -q
 
-bench: $(BENCH_STAMP)
+bench: $(STAMP)
 	$(BIN)/python -m benchmarks
 
 # The notebooks of analysis/ at full size: HTML and PNG into results/analysis/.

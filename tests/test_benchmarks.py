@@ -10,8 +10,6 @@ import math
 
 import pytest
 
-pytest.importorskip("pyvisgraph")  # the bench extra (make bench)
-
 from benchmarks import format_table
 from benchmarks import profile as bench_profile
 from benchmarks import targets_bench as tb
