@@ -135,7 +135,6 @@ from __future__ import annotations
 
 import math
 import sys
-import weakref
 from array import array
 from dataclasses import dataclass
 from enum import IntEnum
@@ -147,6 +146,7 @@ from colony.geometry.capsule import points_in_capsules, segment_capsule_params
 from colony.geometry.intervals import TOL, Pairs, covers, insert, union
 from colony.geometry.primitives import orient2d_scalar
 from colony.terrain.grid import TileType
+from colony.terrain.tables import scalar_tables
 from colony.terrain.tangent import tangent_mask
 
 if TYPE_CHECKING:
@@ -328,40 +328,6 @@ class SegmentCoverage:
         return sys.getsizeof(self) + self.a.nbytes + self.b.nbytes + self.covered.nbytes + 3 * 112
 
 
-@dataclass(frozen=True, eq=False)
-class _Lists:
-    """Terrain tables as Python lists, for the scalar update (shared by all memories)."""
-
-    offsets: list[int]
-    tile_edges: list[int]
-    vx: list[float]
-    vy: list[float]
-    nxt: list[int]
-    prv: list[int]
-    convex: list[bool]
-
-
-_SHARED: weakref.WeakKeyDictionary[Any, _Lists] = weakref.WeakKeyDictionary()
-
-
-def _shared_lists(terrain: Terrain) -> _Lists:
-    """The terrain's `_Lists`, built once per grid and shared by every memory of the terrain."""
-    grid = terrain.grid
-    lists = _SHARED.get(grid)
-    if lists is None:
-        lists = _Lists(
-            offsets=grid.tile_offsets.tolist(),
-            tile_edges=grid.tile_edges.tolist(),
-            vx=terrain.vertices[:, 0].tolist(),
-            vy=terrain.vertices[:, 1].tolist(),
-            nxt=terrain.vertex_next.tolist(),
-            prv=terrain.vertex_prev.tolist(),
-            convex=grid.vertex_convex.tolist(),
-        )
-        _SHARED[grid] = lists
-    return lists
-
-
 class TerrainMemory:
     """What one explorer knows of the terrain (the paper's POT); see the module docstring.
 
@@ -384,7 +350,7 @@ class TerrainMemory:
         self._n = n
         grid = terrain.grid
         self._grid = grid
-        self._lists = _shared_lists(terrain)
+        self._lists = scalar_tables(terrain)
         self._ncols = grid.ncols
         self._nrows = grid.nrows
         self._inv_tw = 1.0 / grid.tile_w

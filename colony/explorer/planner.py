@@ -98,7 +98,6 @@ from __future__ import annotations
 import itertools
 import math
 import time
-import weakref
 from collections import Counter
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -112,11 +111,11 @@ from colony.geometry.pip import points_in_ring
 from colony.geometry.primitives import orient2d_scalar
 from colony.geometry.raster import supercover_cells
 from colony.terrain.grid import TileType
+from colony.terrain.tables import scalar_tables
 from colony.terrain.tangent import tangent_mask
 
 if TYPE_CHECKING:
     from colony.explorer.memory import TerrainMemory
-    from colony.terrain.terrain import Terrain
 
 __all__ = [
     "NO_ROUTE",
@@ -164,45 +163,6 @@ _CROSSED = int(TileType.CROSSED)
 # ====================================================================== known parts
 
 
-@dataclass(frozen=True, eq=False)
-class _Tables:
-    """Terrain tables as Python lists (shared by every explorer of a terrain)."""
-
-    offsets: list[int]
-    tile_edges: list[int]
-    tile_type: list[int]
-    ncols: int
-    vx: list[float]
-    vy: list[float]
-    nxt: list[int]
-    prv: list[int]
-    convex: list[bool]
-    poly: list[int]
-
-
-_TABLES: weakref.WeakKeyDictionary[Any, _Tables] = weakref.WeakKeyDictionary()
-
-
-def _tables(terrain: Terrain) -> _Tables:
-    grid = terrain.grid
-    tables = _TABLES.get(grid)
-    if tables is None:
-        tables = _Tables(
-            offsets=grid.tile_offsets.tolist(),
-            tile_edges=grid.tile_edges.tolist(),
-            tile_type=grid.tile_type.tolist(),
-            ncols=grid.ncols,
-            vx=terrain.vertices[:, 0].tolist(),
-            vy=terrain.vertices[:, 1].tolist(),
-            nxt=terrain.vertex_next.tolist(),
-            prv=terrain.vertex_prev.tolist(),
-            convex=grid.vertex_convex.tolist(),
-            poly=terrain.vertex_polygon.tolist(),
-        )
-        _TABLES[grid] = tables
-    return tables
-
-
 # A known stretch: its end points P and Q, the vertex at each end (-1 for a cut-node end), its
 # parameters lo and hi on its edge, and the edge's start point, direction and length. The obstacle
 # lies on its left (rings are counter-clockwise).
@@ -233,7 +193,7 @@ class KnownParts:
     def __init__(self, memory: TerrainMemory) -> None:
         self.memory = memory
         self.terrain = memory.terrain
-        self._t = _tables(self.terrain)
+        self._t = scalar_tables(self.terrain)
         self._lattice = self.terrain.grid.lattice
         self._eps = _EPS_REL * max(1.0, self.terrain.width, self.terrain.height)
         self._version = -1
