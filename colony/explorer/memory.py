@@ -1019,10 +1019,14 @@ class TerrainMemory:
             if np.any(cut_end & leaves_left):
                 return True
             vertex_hits.update(terrain.edges[e_arr[on & (t_end == at_vertex)], col].tolist())
-        return any(self._enters_at_vertex(v, a, b) for v in vertex_hits)
+        return any(self.enters_at_vertex(v, a, b) for v in vertex_hits)
 
-    def _enters_at_vertex(self, v: int, a: np.ndarray, b: np.ndarray) -> bool:
-        """Whether a-b, through vertex v, leaves it into the interior angle (both edges known)."""
+    def enters_at_vertex(self, v: int, a: Any, b: Any) -> bool:
+        """Whether a-b, through vertex v, leaves it into the interior angle (both edges known).
+
+        The vertex rule of `crosses_known` (shared with the planner's known-part tests): False
+        while v is a chain end, since the angle is not known then.
+        """
         if self.prev_link(v) is None or self.next_link(v) is None:
             return False
         lists, eps = self._lists, self._eps

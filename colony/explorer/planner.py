@@ -266,7 +266,7 @@ class KnownParts:
             if self._edge_blocks(e, ax, ay, bx, by, hits, skip):
                 return ("e", e)
         for v in hits:
-            if self._enters_at_vertex(v, ax, ay, bx, by):
+            if self.memory.enters_at_vertex(v, (ax, ay), (bx, by)):
                 return ("v", v)
         return None
 
@@ -288,7 +288,7 @@ class KnownParts:
         for e in edges:
             if self._edge_blocks(e, ax, ay, bx, by, hits, None):
                 return True
-        return any(self._enters_at_vertex(v, ax, ay, bx, by) for v in hits)
+        return any(self.memory.enters_at_vertex(v, (ax, ay), (bx, by)) for v in hits)
 
     def _edge_blocks(
         self,
@@ -345,27 +345,6 @@ class KnownParts:
                         return True
                 else:
                     hits.append(vertex)
-        return False
-
-    def _enters_at_vertex(self, v: int, ax: float, ay: float, bx: float, by: float) -> bool:
-        """Whether a-b, through vertex v, leaves it into the interior angle (both edges known)."""
-        mem = self.memory
-        if mem.prev_link(v) is None or mem.next_link(v) is None:
-            return False
-        t, eps = self._t, self._eps
-        x, y = t.vx[v], t.vy[v]
-        n, p = t.nxt[v], t.prv[v]
-        ox, oy = t.vx[n] - x, t.vy[n] - y  # along the outgoing edge
-        ix, iy = x - t.vx[p], y - t.vy[p]  # along the incoming edge
-        lo, li = math.hypot(ox, oy), math.hypot(ix, iy)
-        convex = t.convex[v]
-        for tx, ty in ((ax, ay), (bx, by)):
-            if math.hypot(tx - x, ty - y) <= eps:
-                continue
-            left_out = (ox * (ty - y) - oy * (tx - x)) / lo > eps
-            left_in = (ix * (ty - y) - iy * (tx - x)) / li > eps
-            if (left_out and left_in) if convex else (left_out or left_in):
-                return True
         return False
 
 
