@@ -1,0 +1,360 @@
+"""Known obstacle parts: does a segment cross what one explorer knows of the obstacles?
+
+`KnownParts` answers the path manager's and the explorer's question "does this segment cross a
+known obstacle part" (the semantics of `TerrainMemory.crosses_known`) from the memory's stretches,
+over the grid's tiles (the paper's MBP, section 5: only the tiles the segment touches are looked
+at, so a test costs the segment's tiles, not the memory's size).
+
+The tiles' walk is compiled (`_known_edges`): the supercover of the segment, walked as
+`colony.geometry.raster.supercover_cells` walks it (the same arithmetic, line for line, as the
+collision kernels' walk), returning the edges of its crossed tiles that the memory has explored at
+all. Unexplored edges hold no known part, so dropping them there changes no answer; the Python
+walk stays as the fallback for the rare tile whose contact the floating-point filter cannot
+decide, and as the tests' oracle.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from colony.explorer.memory import EdgeState
+from colony.geometry.jit import njit
+from colony.geometry.raster import _REL_TOL, supercover_cells
+from colony.terrain.collision import _kernel_tables
+from colony.terrain.grid import TileType
+from colony.terrain.kernels import (
+    _GEOM,
+    _NCOLS,
+    _NROWS,
+    _TILE_EDGES,
+    _TILE_OFFSETS,
+    _TILE_TYPE,
+    _XS,
+    _XS_PAD,
+    _YS,
+    _YS_PAD,
+    UNSURE,
+    _index,
+    _touches_box,
+    _views,
+)
+from colony.terrain.tables import scalar_tables
+
+if TYPE_CHECKING:
+    from colony.explorer.memory import TerrainMemory
+
+__all__ = ["KnownParts", "Stretch"]
+
+_UNEXPLORED = int(EdgeState.UNEXPLORED)
+_FULLY = int(EdgeState.FULLY)
+_CROSSED = int(TileType.CROSSED)
+
+
+# ====================================================================== known parts
+
+
+# A known stretch: its end points P and Q, the vertex at each end (-1 for a cut-node end), its
+# parameters lo and hi on its edge, and the edge's start point, direction and length. The obstacle
+# lies on its left (rings are counter-clockwise).
+Stretch = tuple[
+    float, float, float, float, int, int, float, float, float, float, float, float, float
+]
+
+_EPS_REL = 1e-9
+"""The dead band of the known-part tests, relative to the terrain's size (as the memory's)."""
+
+
+class KnownParts:
+    """Fast "does a segment cross a known obstacle part" tests over the grid, in pure Python.
+
+    The semantics are those of `TerrainMemory.crosses_known` (its docstring lists the rules,
+    with "on" meaning within ``1e-9`` of the terrain's size, since cut nodes are computed points a
+    hair off their edge's line; tests compare the two), computed from the memory's own stretch
+    end points, plus what the planner needs besides: which part blocks (`blocker`, so that the
+    next step's test can start with it, `still_blocks`), and the goal-link optimism at a cut node
+    (``skip``). Candidate edges come from the grid tiles the segment touches (the paper's MBP),
+    so a test costs the tiles of the segment, not the memory's size. Stretches are read from the
+    memory on demand and cached until the memory's ``version`` changes.
+
+    Args:
+        memory: The explorer's memory.
+    """
+
+    def __init__(self, memory: TerrainMemory) -> None:
+        self.memory = memory
+        self.terrain = memory.terrain
+        self._t = scalar_tables(self.terrain)
+        self._lattice = self.terrain.grid.lattice
+        self._eps = _EPS_REL * max(1.0, self.terrain.width, self.terrain.height)
+        self._buf = _kernel_tables(self.terrain)  # None without obstacles
+        self._estate_of: bytearray | None = None
+        self._estate = np.zeros(0, dtype=np.uint8)
+        self._out = np.empty(256, dtype=np.int64)
+        self._version = -1
+        self._cache: dict[int, tuple[Stretch, ...]] = {}
+        self.tests = 0
+
+    def stretches(self, e: int) -> tuple[Stretch, ...]:
+        """The known stretches of edge ``e`` (empty if unexplored)."""
+        mem = self.memory
+        if mem.version != self._version:
+            self._cache.clear()
+            self._version = mem.version
+        got = self._cache.get(e)
+        if got is not None:
+            return got
+        state = int(mem.edge_state(e))
+        if state == _UNEXPLORED:
+            self._cache[e] = ()
+            return ()
+        t = self._t
+        ax, ay = t.vx[e], t.vy[e]
+        b = t.nxt[e]
+        bx, by = t.vx[b], t.vy[b]
+        dx, dy = bx - ax, by - ay
+        len_e = math.hypot(dx, dy)
+        if len_e == 0.0:
+            self._cache[e] = ()
+            return ()
+        pairs = [(0.0, 1.0)] if state == _FULLY else mem.stretches(e).tolist()
+        out = []
+        for lo, hi in pairs:
+            # The same arithmetic as the memory (s0 + t (s1 - s0)), so the same points.
+            p = (ax, ay, e) if lo == 0.0 else (ax + lo * dx, ay + lo * dy, -1)
+            q = (bx, by, b) if hi == 1.0 else (ax + hi * dx, ay + hi * dy, -1)
+            out.append((p[0], p[1], q[0], q[1], p[2], q[2], lo, hi, ax, ay, dx, dy, len_e))
+        got = tuple(out)
+        self._cache[e] = got
+        return got
+
+    def _edges_along(self, ax: float, ay: float, bx: float, by: float) -> dict[int, None]:
+        """The explored edges of the crossed tiles segment a-b touches (first seen first)."""
+        mem = self.memory
+        if self._estate_of is not mem._estate:  # a view of the memory's own bytes, no copy
+            self._estate_of = mem._estate
+            self._estate = np.frombuffer(mem._estate, dtype=np.uint8)
+        if self._buf is not None:
+            while True:
+                n = _known_edges(ax, ay, bx, by, self._buf, self._estate, self._out)
+                if n != _FULL_OUT:
+                    break
+                self._out = np.empty(2 * len(self._out), dtype=np.int64)
+            if n >= 0:
+                return dict.fromkeys(self._out[:n].tolist())
+        return self._edges_along_py(ax, ay, bx, by)
+
+    def _edges_along_py(self, ax: float, ay: float, bx: float, by: float) -> dict[int, None]:
+        """`_edges_along` in Python (the fallback, and the tests' reference)."""
+        t = self._t
+        offsets, tile_edges, kinds, ncols = t.offsets, t.tile_edges, t.tile_type, t.ncols
+        estate = self.memory._estate
+        out: dict[int, None] = {}
+        for col, row in supercover_cells(ax, ay, bx, by, self._lattice):
+            tile = row * ncols + col
+            if kinds[tile] == _CROSSED:
+                for e in tile_edges[offsets[tile] : offsets[tile + 1]]:
+                    if estate[e] != _UNEXPLORED:
+                        out[e] = None
+        return out
+
+    def blocker(
+        self, a: Any, b: Any, *, skip: tuple[float, float] | None = None
+    ) -> tuple[str, int] | None:
+        """The known part that segment a-b crosses (`TerrainMemory.crosses_known`), or None.
+
+        Args:
+            a: ``(x, y)`` start.
+            b: ``(x, y)`` end.
+            skip: A cut node's (memory) point: a stretch ending exactly there is ignored (the
+                goal-link optimism at a chain end, see the module docstring).
+
+        Returns:
+            ``("e", edge)`` (a stretch of that edge blocks) or ``("v", vertex)``, or None.
+        """
+        ax, ay, bx, by = float(a[0]), float(a[1]), float(b[0]), float(b[1])
+        if ax == bx and ay == by:
+            return None
+        self.tests += 1
+        hits: list[int] = []
+        for e in self._edges_along(ax, ay, bx, by):
+            if self._edge_blocks(e, ax, ay, bx, by, hits, skip):
+                return ("e", e)
+        for v in hits:
+            if self.memory.enters_at_vertex(v, (ax, ay), (bx, by)):
+                return ("v", v)
+        return None
+
+    def crosses(self, a: Any, b: Any, *, skip: tuple[float, float] | None = None) -> bool:
+        """Whether segment a-b crosses a known obstacle part (see `blocker`)."""
+        return self.blocker(a, b, skip=skip) is not None
+
+    def still_blocks(self, part: tuple[str, int], a: Any, b: Any) -> bool:
+        """Whether a part found by `blocker` still blocks segment a-b (cheap: that part only).
+
+        False means "not decided by this part" (the segment may still cross another).
+        """
+        ax, ay, bx, by = float(a[0]), float(a[1]), float(b[0]), float(b[1])
+        if ax == bx and ay == by:
+            return False
+        kind, k = part
+        edges = [k] if kind == "e" else [k, self._t.prv[k]]
+        hits: list[int] = []
+        for e in edges:
+            if self._edge_blocks(e, ax, ay, bx, by, hits, None):
+                return True
+        return any(self.memory.enters_at_vertex(v, (ax, ay), (bx, by)) for v in hits)
+
+    def _edge_blocks(
+        self,
+        e: int,
+        ax: float,
+        ay: float,
+        bx: float,
+        by: float,
+        hits: list[int],
+        skip: tuple[float, float] | None,
+    ) -> bool:
+        """`TerrainMemory.crosses_known` for the stretches of one edge; vertex ends to ``hits``."""
+        eps = self._eps
+        abx, aby = bx - ax, by - ay
+        len_ab = math.hypot(abx, aby)
+        tol_ab = eps / len_ab
+        for s in self.stretches(e):
+            px, py, qx, qy, pv, qv, lo, hi, sx, sy, dx, dy, len_e = s
+            if skip is not None and (
+                (px == skip[0] and py == skip[1]) or (qx == skip[0] and qy == skip[1])
+            ):
+                continue
+            dp = (abx * (py - ay) - aby * (px - ax)) / len_ab
+            dq = (abx * (qy - ay) - aby * (qx - ax)) / len_ab
+            o_p = 1 if dp > eps else (-1 if dp < -eps else 0)
+            o_q = 1 if dq > eps else (-1 if dq < -eps else 0)
+            if o_p == o_q:
+                continue  # collinear (both 0), or both ends on one side: nothing can count
+            da = (dx * (ay - sy) - dy * (ax - sx)) / len_e
+            db = (dx * (by - sy) - dy * (bx - sx)) / len_e
+            o_a = 1 if da > eps else (-1 if da < -eps else 0)
+            o_b = 1 if db > eps else (-1 if db < -eps else 0)
+            if o_p * o_q < 0 and o_a * o_b < 0:
+                return True  # a proper crossing
+            tol_e = eps / len_e
+            if o_a == 0 and o_b > 0:
+                ta = ((ax - sx) * dx + (ay - sy) * dy) / (len_e * len_e)
+                if lo + tol_e < ta < hi - tol_e:
+                    return True  # from inside the stretch into the obstacle
+            if o_b == 0 and o_a > 0:
+                tb = ((bx - sx) * dx + (by - sy) * dy) / (len_e * len_e)
+                if lo + tol_e < tb < hi - tol_e:
+                    return True
+            for ex, ey, o_e, vertex in ((px, py, o_p, pv), (qx, qy, o_q, qv)):
+                if o_e != 0:
+                    continue
+                u = ((ex - ax) * abx + (ey - ay) * aby) / (len_ab * len_ab)
+                if u < -tol_ab or u > 1.0 + tol_ab:
+                    continue
+                if vertex < 0:  # a cut-node end: the true edge runs on there
+                    if (math.hypot(ex - ax, ey - ay) > eps and o_a > 0) or (
+                        math.hypot(ex - bx, ey - by) > eps and o_b > 0
+                    ):
+                        return True
+                else:
+                    hits.append(vertex)
+        return False
+
+
+# ====================================================================== the compiled walk
+
+_FULL_OUT = -3  # `_known_edges`: the output buffer is full (grow it and ask again)
+
+
+@njit
+def _known_edges(sax, say, sbx, sby, buf, estate, out):  # pragma: no cover - compiled
+    """The explored edges of the crossed tiles of segment a-b's supercover, into ``out``.
+
+    The walk is `raster._walk`'s, as `colony.terrain.kernels._walk_segment` writes it out (same
+    arithmetic, so the same tiles). Edges are written in the order the walk finds them, with
+    repeats (an edge listed in several tiles).
+
+    Returns:
+        How many were written; `UNSURE` negated (``-2``) when a tile's contact cannot be decided
+        in floating point (use the Python walk); `_FULL_OUT` when ``out`` is too small.
+    """
+    ints, flts, small = _views(buf)
+    if sax > sbx:  # walk from the left end
+        ax, ay, bx, by = sbx, sby, sax, say
+    else:
+        ax, ay, bx, by = sax, say, sbx, sby
+    xs, ys, xp, yp, geom = ints[_XS], ints[_YS], ints[_XS_PAD], ints[_YS_PAD], ints[_GEOM]
+    gx, xstep, gy, ystep = flts[geom], flts[geom + 1], flts[geom + 2], flts[geom + 3]
+    ncols, nrows = ints[_NCOLS], ints[_NROWS]
+    tile_type, offsets, edges = ints[_TILE_TYPE], ints[_TILE_OFFSETS], ints[_TILE_EDGES]
+    first = _index(ax, gx, xstep, ncols, flts, xp)
+    if ax == flts[xp + first + 1]:
+        first -= 1
+    first = first if first > 0 else 0
+    last = _index(bx, gx, xstep, ncols, flts, xp)
+    last = last if last < ncols else ncols - 1
+    one_row = -1
+    if last > first and flts[xs] <= ax and bx <= flts[xs + ncols]:
+        ylo, yhi = (ay, by) if ay <= by else (by, ay)
+        if flts[ys] <= ylo and yhi <= flts[ys + nrows]:
+            row = _index(yhi, gy, ystep, nrows, flts, yp)
+            row = row if row < nrows else nrows - 1
+            if ylo > flts[yp + row + 1] or (ylo == flts[yp + row + 1] and row == 0):
+                one_row = row
+    dx, dy = bx - ax, by - ay
+    tol_seg = _REL_TOL * (abs(ay) + abs(by))
+    n = 0
+    cap = out.shape[0]
+    for col in range(first, last + 1):
+        x0, x1 = flts[xs + col], flts[xs + col + 1]
+        if one_row >= 0:
+            low = high = one_row
+            tol = ylo = yhi = 0.0
+        else:
+            xl = x0 if x0 > ax else ax
+            xr = x1 if x1 < bx else bx
+            if dx == 0.0:
+                yl, yr, tol = ay, by, 0.0
+            else:
+                exact_l = xl == ax or xl == bx
+                exact_r = xr == ax or xr == bx
+                if exact_l:
+                    yl = ay if xl == ax else by
+                else:
+                    yl = ay + ((xl - ax) / dx) * dy
+                if exact_r:
+                    yr = by if xr == bx else ay
+                else:
+                    yr = ay + ((xr - ax) / dx) * dy
+                tol = 0.0 if (exact_l and exact_r) else tol_seg
+            ylo, yhi = (yl, yr) if yl <= yr else (yr, yl)
+            v = ylo - tol
+            low = _index(v, gy, ystep, nrows, flts, yp)
+            if v == flts[yp + low + 1]:
+                low -= 1
+            low = low if low > 0 else 0
+            high = _index(yhi + tol, gy, ystep, nrows, flts, yp)
+            high = high if high < nrows else nrows - 1
+        for row in range(low, high + 1):
+            y0, y1 = flts[ys + row], flts[ys + row + 1]
+            if tol != 0.0 and not (y0 <= yhi - tol and y1 >= ylo + tol):
+                touch = _touches_box(ax, ay, bx, by, x0, y0, x1, y1)
+                if touch == UNSURE:
+                    return -UNSURE
+                if touch == 0:
+                    continue
+            tile = row * ncols + col
+            if small[tile_type + tile] != _CROSSED:
+                continue
+            for k in range(ints[offsets + tile], ints[offsets + tile + 1]):
+                e = ints[edges + k]
+                if estate[e] != _UNEXPLORED:
+                    if n == cap:
+                        return _FULL_OUT
+                    out[n] = e
+                    n += 1
+    return n

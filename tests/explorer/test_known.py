@@ -1,0 +1,91 @@
+"""Known obstacle parts (`colony.explorer.known`): the compiled tile walk against the Python one.
+
+`KnownParts.crosses` against `TerrainMemory.crosses_known` is tested in test_planner.py; here the
+compiled walk must find exactly the edges the Python walk finds, in the same order, on random
+terrains and segments (axis-parallel ones and ones along the lattice's lines included, where the
+walk's tolerance cases are), and fall back to Python when it cannot decide.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from colony.explorer import KnownParts, TerrainMemory
+from colony.explorer import known as known_mod
+from tests.explorer.test_memory_properties import SMALL, random_walk
+
+PROPS = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+def _segments(terrain, rng: np.random.Generator, n: int) -> list[tuple[float, ...]]:
+    """Random segments, a third of them with ends on vertices, tile borders or shared axes."""
+    lat = terrain.grid.lattice
+    xs, ys = np.asarray(lat.xs), np.asarray(lat.ys)
+    verts = terrain.vertices
+    out = []
+    for k in range(n):
+        a = rng.uniform(-10, [terrain.width + 10, terrain.height + 10])
+        b = rng.uniform(-10, [terrain.width + 10, terrain.height + 10])
+        kind = k % 6
+        if kind == 1:
+            a, b = verts[rng.integers(len(verts))], verts[rng.integers(len(verts))]
+        elif kind == 2:  # horizontal, on a tile border
+            a[1] = b[1] = ys[rng.integers(len(ys))]
+        elif kind == 3:  # vertical, on a tile border
+            a[0] = b[0] = xs[rng.integers(len(xs))]
+        elif kind == 4:  # through a lattice corner
+            a = np.array([xs[rng.integers(len(xs))], ys[rng.integers(len(ys))]])
+        out.append((float(a[0]), float(a[1]), float(b[0]), float(b[1])))
+    return out
+
+
+@PROPS
+@given(seed=st.integers(0, 10_000))
+def test_compiled_walk_finds_the_python_walks_edges(seed):
+    from colony.terrain import generate_terrain
+
+    terrain = generate_terrain(SMALL, seed)
+    if terrain.n_vertices == 0:
+        return
+    rng = np.random.default_rng(seed)
+    memory = TerrainMemory(terrain)
+    random_walk(terrain, memory, rng, 120, 3.0, float(rng.uniform(5, 40)))
+    known = KnownParts(memory)
+    found = 0
+    for seg in _segments(terrain, rng, 120):
+        got = list(known._edges_along(*seg))
+        expect = list(known._edges_along_py(*seg))
+        assert got == expect, seg
+        found += len(got)
+    # Not vacuous: some segments meet explored edges (the walk saw something).
+    assert found > 0 or not memory.known_edges().size
+
+
+def test_compiled_walk_grows_its_buffer_and_falls_back(monkeypatch):
+    """A full output buffer is grown and the walk asked again; an undecidable tile (the kernel's
+    ``-UNSURE``) falls back to the Python walk."""
+    from colony.terrain import generate_terrain
+
+    terrain = generate_terrain(SMALL, 5)
+    rng = np.random.default_rng(5)
+    memory = TerrainMemory(terrain)
+    random_walk(terrain, memory, rng, 300, 3.0, 60.0)
+    known = KnownParts(memory)
+    seg = (0.3, 1.7, float(terrain.width) - 2.1, float(terrain.height) - 0.9)
+    expect = list(known._edges_along_py(*seg))
+    assert len(expect) > 2
+    known._out = np.empty(1, dtype=np.int64)
+    assert list(known._edges_along(*seg)) == expect
+    assert len(known._out) >= len(expect)
+
+    calls = []
+
+    def undecided(*args):
+        calls.append(args)
+        return -known_mod.UNSURE
+
+    monkeypatch.setattr(known_mod, "_known_edges", undecided)
+    assert list(known._edges_along(*seg)) == expect
+    assert calls
