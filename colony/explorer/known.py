@@ -41,7 +41,7 @@ from colony.terrain.kernels import (
     _touches_box,
     _views,
 )
-from colony.terrain.tables import scalar_tables
+from colony.terrain.tables import ScalarTables, scalar_tables
 
 if TYPE_CHECKING:
     from colony.explorer.memory import TerrainMemory
@@ -93,6 +93,7 @@ class KnownParts:
         self._estate_of: bytearray | None = None
         self._estate = np.zeros(0, dtype=np.uint8)
         self._out = np.empty(256, dtype=np.int64)
+        self._full = _full_stretches(self.terrain)
         self._version = -1
         self._cache: dict[int, tuple[Stretch, ...]] = {}
         self.tests = 0
@@ -100,34 +101,18 @@ class KnownParts:
     def stretches(self, e: int) -> tuple[Stretch, ...]:
         """The known stretches of edge ``e`` (empty if unexplored)."""
         mem = self.memory
+        state = mem._estate[e]
+        if state == _FULLY:
+            return self._full[e]  # the whole edge: a terrain-wide table, never invalidated
+        if state == _UNEXPLORED:
+            return ()
         if mem.version != self._version:
             self._cache.clear()
             self._version = mem.version
         got = self._cache.get(e)
-        if got is not None:
-            return got
-        state = int(mem.edge_state(e))
-        if state == _UNEXPLORED:
-            self._cache[e] = ()
-            return ()
-        t = self._t
-        ax, ay = t.vx[e], t.vy[e]
-        b = t.nxt[e]
-        bx, by = t.vx[b], t.vy[b]
-        dx, dy = bx - ax, by - ay
-        len_e = math.hypot(dx, dy)
-        if len_e == 0.0:
-            self._cache[e] = ()
-            return ()
-        pairs = [(0.0, 1.0)] if state == _FULLY else mem.stretches(e).tolist()
-        out = []
-        for lo, hi in pairs:
-            # The same arithmetic as the memory (s0 + t (s1 - s0)), so the same points.
-            p = (ax, ay, e) if lo == 0.0 else (ax + lo * dx, ay + lo * dy, -1)
-            q = (bx, by, b) if hi == 1.0 else (ax + hi * dx, ay + hi * dy, -1)
-            out.append((p[0], p[1], q[0], q[1], p[2], q[2], lo, hi, ax, ay, dx, dy, len_e))
-        got = tuple(out)
-        self._cache[e] = got
+        if got is None:
+            got = _stretches_of(self._t, e, mem.stretches(e).tolist())
+            self._cache[e] = got
         return got
 
     def _edges_along(self, ax: float, ay: float, bx: float, by: float) -> dict[int, None]:
@@ -263,6 +248,36 @@ class KnownParts:
                 else:
                     hits.append(vertex)
         return False
+
+
+def _stretches_of(t: ScalarTables, e: int, pairs: list[list[float]]) -> tuple[Stretch, ...]:
+    """The `Stretch` tuples of edge ``e``'s explored ``[lo, hi]`` pairs."""
+    ax, ay = t.vx[e], t.vy[e]
+    b = t.nxt[e]
+    bx, by = t.vx[b], t.vy[b]
+    dx, dy = bx - ax, by - ay
+    len_e = math.hypot(dx, dy)
+    if len_e == 0.0:
+        return ()
+    out = []
+    for lo, hi in pairs:
+        # The same arithmetic as the memory (s0 + t (s1 - s0)), so the same points.
+        p = (ax, ay, e) if lo == 0.0 else (ax + lo * dx, ay + lo * dy, -1)
+        q = (bx, by, b) if hi == 1.0 else (ax + hi * dx, ay + hi * dy, -1)
+        out.append((p[0], p[1], q[0], q[1], p[2], q[2], lo, hi, ax, ay, dx, dy, len_e))
+    return tuple(out)
+
+
+def _full_stretches(terrain: Any) -> list[tuple[Stretch, ...]]:
+    """Every edge's stretches when fully explored (the same for every explorer: built once per
+    terrain and kept in its grid's memo, so no explorer caches them)."""
+    memo = terrain.grid.memo
+    got = memo.get("full_stretches")
+    if got is None:
+        t = scalar_tables(terrain)
+        got = [_stretches_of(t, e, [[0.0, 1.0]]) for e in range(terrain.n_vertices)]
+        memo["full_stretches"] = got
+    return got
 
 
 # ====================================================================== the compiled walk
