@@ -154,6 +154,43 @@ _OPTIONAL = frozenset({"new_structure", "edge_too_long"})
 _SWITCH = 0.9
 
 
+# ====================================================================== node marks
+
+_TANGENT, _NOT_TANGENT = 1, 2
+
+
+class _NodeMarks:
+    """A small value per memory node: a byte per vertex, a dict for the other ids (cut nodes,
+    few and short-lived). As a set: `add` and ``in`` (value non-zero). A set of ints costs some
+    100 bytes an entry; the path manager marks most vertex nodes for every goal."""
+
+    __slots__ = ("_n", "_other", "_v")
+
+    def __init__(self, n: int) -> None:
+        self._n = n
+        self._v = bytearray(n)
+        self._other: dict[int, int] = {}
+
+    def get(self, i: int) -> int:
+        return self._v[i] if 0 <= i < self._n else self._other.get(i, 0)
+
+    def set(self, i: int, value: int) -> None:
+        if 0 <= i < self._n:
+            self._v[i] = value
+        else:
+            self._other[i] = value
+
+    def add(self, i: int) -> None:
+        self.set(i, 1)
+
+    def __contains__(self, i: int) -> bool:
+        return bool(self._v[i] if 0 <= i < self._n else self._other.get(i, 0))
+
+    def marks(self) -> np.ndarray:
+        """The vertices' bytes as a ``uint8`` view (no copy)."""
+        return np.frombuffer(self._v, dtype=np.uint8)
+
+
 # ====================================================================== Dijkstra
 
 
@@ -299,7 +336,7 @@ class PathManager:
     link_seconds: float = 0.0
     reasons: Counter = field(default_factory=Counter)
     goal: tuple[float, float] | None = None
-    _no_goal_link: set[int] = field(default_factory=set)
+    _no_goal_link: _NodeMarks = field(default_factory=lambda: _NodeMarks(0))
     _cut: _Cutinfo | None = None
     _checked_version: int = -1
     _signature: tuple[int, ...] | None = None
@@ -308,11 +345,13 @@ class PathManager:
     _closed: set[int] = field(default_factory=set)
     _bad_start: set[tuple[tuple[float, float], int]] = field(default_factory=set)
     _cornered: set[int] = field(default_factory=set)
-    _tangency: dict[int, bool] = field(default_factory=dict)
+    _tangency: _NodeMarks = field(default_factory=lambda: _NodeMarks(0))
 
     def __post_init__(self) -> None:
         if self.replan not in REPLAN_POLICIES:
             raise ValueError(f"replan: must be one of {REPLAN_POLICIES}, got {self.replan!r}")
+        self._no_goal_link = _NodeMarks(self.memory.n_vertices)
+        self._tangency = _NodeMarks(self.memory.n_vertices)
 
     # ------------------------------------------------------------------ goal
 
@@ -321,13 +360,13 @@ class PathManager:
         g = (float(goal[0]), float(goal[1]))
         if g != self.goal:
             self.goal = g
-            self._no_goal_link = set()
+            self._no_goal_link = _NodeMarks(self.memory.n_vertices)
             self._stuck = set()
             self._push_side = {}
             self._closed = set()
             self._bad_start = set()
             self._cornered = set()
-            self._tangency = {}
+            self._tangency = _NodeMarks(self.memory.n_vertices)
         self.active = False
         self.plan = None
         self._cut = None
@@ -490,15 +529,15 @@ class PathManager:
         """`TerrainMemory.is_tangent` of a vertex node w.r.t. the goal, cached once it has both
         links (then the answer is the terrain's, and never changes)."""
         got = self._tangency.get(v)
-        if got is not None:
-            return got
+        if got:
+            return got == _TANGENT
         mem = self.memory
         if mem.is_chain_end(v):
             return True
         assert self.goal is not None
-        got = bool(mem.is_tangent(v, self.goal))
-        self._tangency[v] = got
-        return got
+        ok = bool(mem.is_tangent(v, self.goal))
+        self._tangency.set(v, _TANGENT if ok else _NOT_TANGENT)
+        return ok
 
     def _follow_edge(self, p: tuple[float, float]) -> bool:
         """Edge following (figure 16): the successor of the vanished next-to-last cut node."""
@@ -557,20 +596,25 @@ class PathManager:
         mem = self.memory
         g = self.goal
         assert g is not None
-        verts = [int(v) for v in mem.vertex_nodes().tolist() if v not in self._no_goal_link]
+        no_link, tangency = self._no_goal_link, self._tangency
+        verts = mem.vertex_nodes()
+        if verts.size:
+            verts = verts[no_link.marks()[verts] == 0]
         out: dict[int, float] = {}
-        two = [v for v in verts if not mem.is_chain_end(v)]
+        two = [v for v in verts.tolist() if not tangency.get(v) and not mem.is_chain_end(v)]
         if two:
             tangent = tangent_mask(
                 self.memory.terrain, np.broadcast_to(np.array(g), (len(two), 2)), np.array(two)
             )
             for v, ok in zip(two, tangent.tolist(), strict=True):
+                # Both links known: the verdict is the terrain's and never changes.
+                tangency.set(v, _TANGENT if ok else _NOT_TANGENT)
                 if not ok:
-                    self._no_goal_link.add(v)  # both links known: never tangent again
+                    no_link.add(v)
         known = self.known
         vx, vy = known._t.vx, known._t.vy
-        for v in verts:
-            if v in self._no_goal_link:
+        for v in verts.tolist():
+            if v in no_link:
                 continue
             if known.crosses((vx[v], vy[v]), g):
                 self._no_goal_link.add(v)  # known parts only grow
