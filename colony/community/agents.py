@@ -61,6 +61,16 @@ class ForagerState(Enum):
 
 
 _STATE_NAMES = {s: s.value for s in ForagerState}
+# Module constants: the hot path reads these instead of looking the members up on the class.
+_EXPLORE = ForagerState.EXPLORE
+_GO_TO_FOOD = ForagerState.GO_TO_FOOD
+_CARRY_HOME = ForagerState.CARRY_HOME
+_DEPOSIT = ForagerState.DEPOSIT
+_GO_HOME = ForagerState.GO_HOME
+_IDLE = ForagerState.IDLE
+_REACHED = Status.REACHED
+_UNREACHABLE = Status.UNREACHABLE
+_EXPLORED = Status.EXPLORED
 
 
 @dataclass(frozen=True)
@@ -107,6 +117,8 @@ class Forager(mesa.Agent):
         self._pickup: tuple[int, int, float, float, float, int] | None = None
         self._trip_patch = -1
         self._true_return = math.nan
+        # A strategy may offer its position as a tuple (``xy``): cheaper than a fresh array.
+        self._has_xy = hasattr(navigator, "xy")
         self._xy = self._where()
         self._look()
         self._leave_nest()
@@ -124,7 +136,7 @@ class Forager(mesa.Agent):
         return self._xy
 
     def _where(self) -> tuple[float, float]:
-        p = self.navigator.position
+        p = self.navigator.xy if self._has_xy else self.navigator.position
         return (float(p[0]), float(p[1]))
 
     @property
@@ -156,26 +168,30 @@ class Forager(mesa.Agent):
 
     def step(self) -> None:
         """Decide (at the nest), move, look, act."""
-        if self.state is ForagerState.DEPOSIT:
+        state = self.state
+        if state is _DEPOSIT:
             self._leave_nest()
-        elif self.state is ForagerState.IDLE:
-            if self.carrying or not self.at_nest or self._choose_food() is None:
+        elif state is _IDLE:
+            if self.carrying or self._xy != self.nest or self._choose_food() is None:
                 return
-        was_home = self.at_nest
-        before = self.distance_walked
+        leaving = self._depart is None and self._xy == self.nest
+        before = self.distance_walked if leaving else 0.0  # only a departure needs it
         self.navigator.step()
         self._xy = self._where()
-        if was_home and self._depart is None and not self.at_nest:
+        if leaving and self._xy != self.nest:
             self._depart = (self.model.steps, before)
         self._look()
         self._act()
 
     def _look(self) -> None:
-        food = self.model.food
-        step = self.model.steps
-        for i in food.visible_from(self.model.terrain, self.navigator.position, self.view_radius):
-            self.known[i] = Sighting(food[i].quantity, step)
-            self.unreachable.discard(i)
+        model = self.model
+        food = model.food
+        seen = food.visible_from(model.terrain, self._xy, model.view_radius)
+        if seen:
+            step = model.steps
+            for i in seen:
+                self.known[i] = Sighting(food[i].quantity, step)
+                self.unreachable.discard(i)
 
     @property
     def view_radius(self) -> float:
@@ -185,35 +201,35 @@ class Forager(mesa.Agent):
     def _act(self) -> None:
         status = self.navigator.status
         state = self.state
-        if state is ForagerState.EXPLORE:
-            if self._choose_food() is None and status is Status.EXPLORED:
+        if state is _EXPLORE:
+            if self._choose_food() is None and status is _EXPLORED:
                 self._go_home()
-        elif state is ForagerState.GO_TO_FOOD:
+        elif state is _GO_TO_FOOD:
             assert self.target is not None
-            if status is Status.REACHED:
+            if status is _REACHED:
                 self._pick_up()
-            elif status is Status.UNREACHABLE:
+            elif status is _UNREACHABLE:
                 self.unreachable.add(self.target)
                 self._retarget()
             elif self.known[self.target].quantity <= 0:
                 self._retarget()
-        elif state in (ForagerState.CARRY_HOME, ForagerState.GO_HOME):
-            if status is Status.REACHED and self.at_nest:
+        elif state is _CARRY_HOME or state is _GO_HOME:
+            if status is _REACHED and self._xy == self.nest:
                 self._arrive()
-            elif status is Status.UNREACHABLE:  # cannot happen on a connected terrain
-                self.state = ForagerState.IDLE
+            elif status is _UNREACHABLE:  # cannot happen on a connected terrain
+                self.state = _IDLE
 
     # ------------------------------------------------------------------ decisions
 
     def _choose_food(self) -> int | None:
         """Head for the nearest known non-empty patch; returns its id, or None."""
+        unreachable = self.unreachable
+        wanted = [i for i, s in self.known.items() if s.quantity > 0 and i not in unreachable]
+        if not wanted:  # the usual case while exploring: nothing to sort, nothing to try
+            return None
         food = self.model.food
-        p = self.navigator.position
-        options = sorted(
-            (math.dist(food[i].position, p), i)
-            for i, s in self.known.items()
-            if s.quantity > 0 and i not in self.unreachable
-        )
+        p = self._xy  # the navigator's position (it has not moved since `_xy` was taken)
+        options = sorted((math.dist(food[i].position, p), i) for i in wanted)
         for _, i in options:
             self.navigator.go_to(food[i].position)
             if self.navigator.status is Status.UNREACHABLE:
@@ -252,11 +268,11 @@ class Forager(mesa.Agent):
             self._retarget()
             return
         self.carrying = got
-        pos = tuple(float(c) for c in self.navigator.position)
+        pos = self._xy
         out = self.distance_walked - (self._depart[1] if self._depart else 0.0)
         depart_step = self._depart[0] if self._depart else self.model.steps
         known = float(self.navigator.return_home(self.nest))
-        true = float(self.model.terrain.shortest_path(pos, self.nest)[0])
+        true = self.model.true_return(pos)
         self._pickup = (depart_step, self.model.steps, out, self.distance_walked, known, got)
         self._true_return = true
         self.state = ForagerState.CARRY_HOME

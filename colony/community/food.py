@@ -242,6 +242,8 @@ class FoodSupply:
         self._xy = np.array([p.position for p in self.patches], dtype=np.float64).reshape(-1, 2)
         self._xs = self._xy[:, 0].tolist()
         self._ys = self._xy[:, 1].tolist()
+        # Per view radius: the cells (of side the radius) near each patch; see `visible_from`.
+        self._cells: dict[float, dict[tuple[float, float], tuple[int, ...]] | None] = {}
 
     def __len__(self) -> int:
         return len(self.patches)
@@ -274,15 +276,57 @@ class FoodSupply:
         return sum(p.regrow() for p in self.patches)
 
     def visible_from(self, terrain: Terrain, point: Any, radius: float) -> list[int]:
-        """Ids of the patches seen from ``point``: within ``radius`` on a free sight line."""
+        """Ids of the patches seen from ``point``: within ``radius`` on a free sight line.
+
+        Every forager asks this after every step, and most of the time no patch is near: the
+        patches are looked up in a grid of cells of side ``radius`` (`_near`), and only those
+        that may lie within the radius get the exact test (the same arithmetic, in id order).
+        """
         px, py = float(point[0]), float(point[1])
+        radius = float(radius)
+        if radius in self._cells:
+            cells = self._cells[radius]
+        else:
+            cells = self._cells[radius] = self._near(radius)
+        if cells is None:  # no grid for this radius: test every patch
+            near: Any = range(len(self._xs))
+        else:
+            near = cells.get((px // radius, py // radius))
+            if not near:
+                return []
         r2 = radius * radius
+        xs, ys = self._xs, self._ys
         seen = []
-        for i, (x, y) in enumerate(zip(self._xs, self._ys, strict=True)):
+        for i in near:
+            x, y = xs[i], ys[i]
             dx, dy = x - px, y - py
             if dx * dx + dy * dy <= r2 and terrain.is_free((px, py), (x, y)):
                 seen.append(i)
         return seen
+
+    def _near(self, radius: float) -> dict[tuple[float, float], tuple[int, ...]] | None:
+        """Cell ``(x // radius, y // radius)`` -> ids (ascending) of the patches that may be
+        within ``radius`` of a point of it; None (no grid) for a radius that is not a positive
+        number or is tiny against the coordinates.
+
+        A cell lists every patch whose disc, widened by a margin far above rounding, meets it:
+        a point that sees a patch lies in one of these cells even where ``//`` rounds.
+        """
+        coords = [radius, *map(abs, self._xs), *map(abs, self._ys)]
+        if not (radius > 0 and all(map(math.isfinite, coords))):
+            return None
+        scale = max(coords)
+        reach = radius + 1e-6 * scale
+        if reach > 2.0 * radius:  # a radius tiny against the coordinates: too many cells
+            return None
+        cells: dict[tuple[float, float], list[int]] = {}
+        for i, (x, y) in enumerate(zip(self._xs, self._ys, strict=True)):
+            x0, x1 = (x - reach) // radius, (x + reach) // radius
+            y0, y1 = (y - reach) // radius, (y + reach) // radius
+            for cx in range(int(x0), int(x1) + 1):
+                for cy in range(int(y0), int(y1) + 1):
+                    cells.setdefault((float(cx), float(cy)), []).append(i)
+        return {key: tuple(ids) for key, ids in cells.items()}
 
     def features(self) -> list[dict[str, Any]]:
         """GeoJSON Point features of the patches (kind ``"food"``) with their counts."""

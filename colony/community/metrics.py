@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import shapely
-from shapely.geometry import LineString, Point, box
+from shapely.geometry import box
 
 if TYPE_CHECKING:
     from colony.terrain.terrain import Terrain
@@ -98,23 +98,45 @@ def food_per_forager_step(food: float, foragers: int, steps: int) -> float:
     return food / (foragers * steps) if foragers > 0 and steps > 0 else math.nan
 
 
-def _chains(rows: np.ndarray) -> list[tuple[np.ndarray, float]]:
-    """Split capsule rows into polylines: consecutive rows that share an end and a radius."""
-    if len(rows) == 0:
-        return []
+def _chains(rows: np.ndarray, starts: Any = ()) -> tuple[np.ndarray, np.ndarray]:
+    """Split capsule rows into polylines: consecutive rows that share an end and a radius.
+
+    Args:
+        rows: ``(n, 5)`` capsule rows.
+        starts: Rows where a new chain must start anyway (the first row of each forager's rows).
+
+    Returns:
+        ``(first, last)``: the first and the last row of each chain.
+    """
+    n = len(rows)
     joins = np.all(rows[1:, 0:2] == rows[:-1, 2:4], axis=1) & (rows[1:, 4] == rows[:-1, 4])
+    cut = np.asarray(starts, dtype=np.intp)
+    joins[cut[(cut > 0) & (cut < n)] - 1] = False
     breaks = np.flatnonzero(~joins) + 1
-    out = []
-    for part in np.split(rows, breaks):
-        pts = np.concatenate([part[:, 0:2], part[-1:, 2:4]])
-        out.append((pts, float(part[0, 4])))
-    return out
+    return np.concatenate([[0], breaks]), np.concatenate([breaks, [n]]) - 1
 
 
-def _buffer(points: np.ndarray, radius: float, quad_segs: int) -> Any:
-    if len(points) == 2 and np.array_equal(points[0], points[1]):
-        return Point(points[0]).buffer(radius, quad_segs=quad_segs)
-    return LineString(points).buffer(radius, quad_segs=quad_segs)
+def _buffers(rows: np.ndarray, first: np.ndarray, last: np.ndarray, quad_segs: int) -> np.ndarray:
+    """The buffer of each chain (a polyline through its rows' ends; a point when it is one).
+
+    One vectorised shapely call for all chains: the same GEOS geometries, coordinates and
+    buffer parameters as ``LineString(points).buffer(r)`` (``Point(p).buffer(r)`` for a chain of
+    one capsule whose ends coincide), without a Python object per chain.
+    """
+    k = len(first)
+    lengths = last - first + 1  # rows per chain; its polyline has one point more
+    chain = np.arange(k)
+    coords = np.empty((len(rows) + k, 2))
+    coords[np.arange(len(rows)) + np.repeat(chain, lengths)] = rows[:, 0:2]
+    coords[last + chain + 1] = rows[last, 2:4]
+    geoms = shapely.linestrings(coords, indices=np.repeat(chain, lengths + 1))
+    dot = (lengths == 1) & np.all(rows[first, 0:2] == rows[first, 2:4], axis=1)
+    if dot.any():
+        geoms[dot] = shapely.points(rows[first[dot], 0:2])
+    radii = rows[first, 4]
+    if not np.isfinite(radii).all():
+        raise ValueError("buffer distance must be finite")
+    return shapely.buffer(geoms, radii, quad_segs=quad_segs)
 
 
 class CoverageTracker:
@@ -152,21 +174,22 @@ class CoverageTracker:
         A forager's open capsule usually continues its last closed one, so it is chained with
         them (one buffer) but not remembered, since it grows.
         """
-        geoms = []
+        fresh: list[tuple[float, ...]] = []
+        starts = []
         for capsules, open_row in groups:
+            starts.append(len(fresh))
             rows = np.asarray(capsules, dtype=np.float64).reshape(-1, 5)
-            fresh = []
             for row in map(tuple, rows.tolist()):
                 if row not in self._seen:
                     self._seen.add(row)
                     fresh.append(row)
             if open_row is not None:
                 fresh.append(tuple(np.asarray(open_row, dtype=np.float64).reshape(5).tolist()))
-            for pts, r in _chains(np.array(fresh, dtype=np.float64).reshape(-1, 5)):
-                geoms.append(_buffer(pts, r, self.quad_segs))
-        if not geoms:
+        if not fresh:
             return
-        new = shapely.union_all(geoms)
+        rows = np.array(fresh, dtype=np.float64)
+        first, last = _chains(rows, starts)
+        new = shapely.union_all(_buffers(rows, first, last, self.quad_segs))
         self._union = new if self._union is None else self._union.union(new)
 
     def measure(self) -> float:

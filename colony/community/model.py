@@ -44,7 +44,14 @@ from colony.community.metrics import (
 from colony.community.strategies import STRATEGIES, make_strategy
 from colony.terrain import Terrain, TerrainParams, generate_terrain
 
-__all__ = ["ColonyModel", "ColonySetupError", "find_nest", "make_terrain", "setup_world"]
+__all__ = [
+    "ColonyDataCollector",
+    "ColonyModel",
+    "ColonySetupError",
+    "find_nest",
+    "make_terrain",
+    "setup_world",
+]
 
 SHARING = ("none", "patches", "maps")
 PLACEMENTS = ("random", "clustered")
@@ -52,6 +59,31 @@ REPLANS = ("eager", "lazy")
 
 _TERRAINS: OrderedDict[tuple[TerrainParams, int], Terrain] = OrderedDict()
 _TERRAIN_CACHE = 8
+_STATES = tuple(ForagerState)
+_STATE_VALUES = tuple(s.value for s in _STATES)
+
+
+class ColonyDataCollector(mesa.DataCollector):
+    """Mesa's `DataCollector`, filled from one pass over the colony per step.
+
+    The reporters are declared as for a plain collector, so ``model_reporters`` and
+    ``agent_reporters`` name the columns, in order, that the data frames and `mesa.batch_run`
+    see. `collect` does not call them one by one, though (a dozen model reporters, five
+    attribute reporters per forager, each a chain of properties, every step): it takes the
+    values from ``model._records()``, which computes the same values in one pass. The tests
+    check that a plain `DataCollector` with the same reporters records the same.
+    """
+
+    def __init__(self, model_reporters: dict[str, Any], agent_reporters: dict[str, Any]):
+        super().__init__(model_reporters=model_reporters, agent_reporters=agent_reporters)
+        self._columns = [self.model_vars[name] for name in self.model_reporters]
+
+    def collect(self, model: ColonyModel) -> None:
+        """Record the model's values and its agents' values at this step."""
+        row, agents = model._records()
+        for column, value in zip(self._columns, row, strict=True):
+            column.append(value)
+        self._agent_records[model.steps] = agents
 
 
 class ColonySetupError(ValueError):
@@ -270,12 +302,16 @@ class ColonyModel(mesa.Model):
             )
             self.foragers.append(Forager(self, nav, self.nest, self.capacity))
         self._state_counts: dict[ForagerState, int] = {}
+        self._paths: dict[tuple[tuple[float, float], tuple[float, float]], float] = {}
         self.coverage_tracker = CoverageTracker(self.terrain)
         self._cov_rows = [0] * self.n_foragers
         self._cov_step = 0
-        self._positions: list[np.ndarray] = [self._current_positions()]
+        # Every forager's position after every step, as plain tuples (an array per step costs
+        # more than the step's bookkeeping); `trajectories` turns them into one array when read.
+        self._positions: list[list[tuple[float, float]]] = [[f.xy for f in self.foragers]]
+        self._track = np.empty((0, self.n_foragers, 2))
         self._update_coverage()
-        self.datacollector = mesa.DataCollector(
+        self.datacollector = ColonyDataCollector(
             model_reporters={
                 "food_delivered": "food_delivered",
                 "food_remaining": lambda m: m.food.remaining,
@@ -329,16 +365,19 @@ class ColonyModel(mesa.Model):
     def step(self) -> None:
         """One step of the colony (see the module docstring)."""
         self.food.regrow()
+        foragers = self.foragers
         for i in self.rng.permutation(self.n_foragers).tolist():
-            self.foragers[i].step()
-        self._share()
-        self._positions.append(self._current_positions())
-        for trip in self.trips[self._trips_seen :]:
-            ratio = trip.return_ratio
-            if math.isfinite(ratio):
-                self._ratio_sum += ratio
-                self._ratio_n += 1
-        self._trips_seen = len(self.trips)
+            foragers[i].step()
+        xys = [f.xy for f in foragers]
+        self._share(xys)
+        self._positions.append(xys)
+        if len(self.trips) > self._trips_seen:
+            for trip in self.trips[self._trips_seen :]:
+                ratio = trip.return_ratio
+                if math.isfinite(ratio):
+                    self._ratio_sum += ratio
+                    self._ratio_n += 1
+            self._trips_seen = len(self.trips)
         done = self.steps >= self.max_steps or self.all_delivered or self.all_idle
         if done or self.steps - self._cov_step >= self.coverage_every:
             self._update_coverage()
@@ -348,29 +387,35 @@ class ColonyModel(mesa.Model):
 
     def nest_group(self) -> list[Forager]:
         """The foragers at the nest now: within ``nest_radius`` of it, in creation order."""
+        return self._at_nest([f.xy for f in self.foragers])
+
+    def _at_nest(self, xys: list[tuple[float, float]]) -> list[Forager]:
         nx, ny = self.nest
         r = self.nest_radius
-        out = []
-        for f in self.foragers:
-            x, y = f.xy
-            if math.hypot(x - nx, y - ny) <= r:
-                out.append(f)
-        return out
+        hypot = math.hypot
+        return [
+            f for f, (x, y) in zip(self.foragers, xys, strict=True) if hypot(x - nx, y - ny) <= r
+        ]
 
-    def _share(self) -> None:
+    def _share(self, xys: list[tuple[float, float]]) -> None:
         # Foragers share when the group at the nest changes (someone arrives or leaves): members
         # that stay together learn nothing from sharing again.
-        group = self.nest_group()
+        group = self._at_nest(xys)
         key = tuple(int(f.unique_id) for f in group)
         if key != self._nest_group:
             share_at_nest(group, self.sharing)
         self._nest_group = key
 
-    def _current_positions(self) -> np.ndarray:
-        out = np.empty((self.n_foragers, 2))
-        for i, f in enumerate(self.foragers):
-            out[i] = f.xy
-        return out
+    def true_return(self, point: tuple[float, float]) -> float:
+        """`Terrain.shortest_path` length from ``point`` to the nest.
+
+        Cached: pickups happen exactly at the patches, so a run asks for a few points only.
+        """
+        key = (point, self.nest)
+        length = self._paths.get(key)
+        if length is None:
+            length = self._paths[key] = float(self.terrain.shortest_path(point, self.nest)[0])
+        return length
 
     def _update_coverage(self) -> None:
         groups: list[tuple[np.ndarray, np.ndarray | None]] = []
@@ -383,7 +428,7 @@ class ColonyModel(mesa.Model):
                 self._cov_rows[i] = len(caps)
             else:
                 if track is None:
-                    track = np.stack(self._positions[self._cov_step :])
+                    track = np.array(self._positions[self._cov_step :], dtype=np.float64)
                 pts = track[:, i]
                 if len(pts) == 1:
                     pts = np.concatenate([pts, pts])
@@ -440,17 +485,54 @@ class ColonyModel(mesa.Model):
         return sum(1 for f in self.foragers if f.state is state)
 
     def _collect(self) -> None:
-        """Record this step's data; the foragers' states are counted once for all reporters."""
-        counts = dict.fromkeys(ForagerState, 0)
-        for f in self.foragers:
-            counts[f.state] += 1
-        self._state_counts = counts
+        """Record this step's data (`ColonyDataCollector`)."""
         self.datacollector.collect(self)
+
+    def _records(self) -> tuple[list[Any], list[tuple[Any, ...]]]:
+        """This step's values of the model reporters, in order, and the agent records.
+
+        What the reporters of the `datacollector` give, computed in one pass over the foragers
+        (``_state_counts`` is kept for the state reporters).
+        """
+        step = self.steps
+        counts = dict.fromkeys(_STATE_VALUES, 0)
+        walked = []
+        carried = 0
+        agents = []
+        for f in self.foragers:
+            x, y = f.xy
+            state = f.state._value_  # Enum.value is a slow descriptor
+            counts[state] += 1
+            distance = f.distance_walked
+            walked.append(distance)
+            carried += f.carrying
+            agents.append((step, f.unique_id, x, y, state, distance, f.food_delivered))
+        self._state_counts = {s: counts[v] for s, v in zip(_STATES, _STATE_VALUES, strict=True)}
+        distance = float(sum(walked))  # the order of `distance_walked`: the same float
+        delivered = self.food_delivered
+        row = [
+            delivered,
+            self.food.remaining,
+            carried,
+            self.food.regrown,
+            self.coverage_tracker.value,
+            len(self.trips),
+            self.mean_return_ratio,
+            distance,
+            food_per_distance(delivered, distance),
+            food_per_forager_step(delivered, self.n_foragers, step),
+            *counts.values(),
+        ]
+        return row, agents
 
     @property
     def trajectories(self) -> np.ndarray:
         """``(steps + 1, foragers, 2)`` every forager's position after every step (0: start)."""
-        return np.stack(self._positions)
+        done = len(self._track)
+        if done < len(self._positions):
+            new = np.array(self._positions[done:], dtype=np.float64)
+            self._track = np.concatenate([self._track, new.reshape(-1, self.n_foragers, 2)])
+        return self._track.copy()
 
     def geojson_features(self) -> list[dict[str, Any]]:
         """GeoJSON features of the nest and the patches, for `Terrain.to_geojson`."""

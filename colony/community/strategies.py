@@ -63,6 +63,8 @@ from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from colony.geometry.capsule import points_in_capsules
+
 if TYPE_CHECKING:
     from colony.explorer.memory import TerrainMemory
     from colony.terrain.terrain import Terrain
@@ -218,6 +220,11 @@ class _Walker:
     def position(self) -> np.ndarray:
         """``(2,)`` the current position."""
         return np.array(self._p)
+
+    @property
+    def xy(self) -> Point:
+        """The current position as a tuple (what the forager reads after every step)."""
+        return self._p
 
     @property
     def goal(self) -> Point | None:
@@ -804,6 +811,31 @@ def _status_of(status: Any) -> Status:
     return got
 
 
+def _first_uncovered(points: np.ndarray, capsules: np.ndarray) -> int | None:
+    """The first of ``points`` outside every capsule, or None: `TerrainMemory.covers_points`
+    (`points_in_capsules` on the memory's capsules), asked point by point, in order.
+
+    The exact test costs per point-capsule pair, and it is asked for the draws nearest first, of
+    which the first or second is usually fresh: so a point is tested only against the capsules
+    whose bounding box, widened by the radius and a margin far above rounding, holds it (the
+    others cannot cover it), and a point that no box holds is fresh without a test.
+    """
+    if len(points) == 0:
+        return None
+    if len(capsules) == 0:
+        return 0
+    a, b = capsules[:, 0:2], capsules[:, 2:4]
+    scale = max(float(np.abs(capsules).max()), float(np.abs(points).max()), 1.0)
+    reach = (capsules[:, 4] + 1e-9 * scale)[:, None]
+    lo = (np.minimum(a, b) - reach).T
+    hi = (np.maximum(a, b) + reach).T
+    for j, (x, y) in enumerate(points.tolist()):
+        boxes = np.flatnonzero((lo[0] <= x) & (x <= hi[0]) & (lo[1] <= y) & (y <= hi[1]))
+        if len(boxes) == 0 or not points_in_capsules(points[j : j + 1], capsules[boxes])[0]:
+            return j
+    return None
+
+
 class ExplorerStrategy:
     """Thin adapter: `colony.explorer.Explorer` as a `Strategy`.
 
@@ -850,11 +882,19 @@ class ExplorerStrategy:
         self.rng = rng if rng is not None else np.random.default_rng(0)
         self._x = cls(terrain, position, speed=speed, view_radius=view_radius, replan=replan)
         self._roaming = False  # exploring towards random goals (see the class docstring)
+        self._raw_status: Any = None
+        self._status = Status.IDLE
 
     @property
     def position(self) -> np.ndarray:
         """The explorer's position (a fresh array)."""
         return self._x.position
+
+    @property
+    def xy(self) -> Point:
+        """The explorer's position as a tuple: its position field (see `_relocate`), read
+        after every step without making an array."""
+        return self._x._p
 
     @property
     def explorer(self) -> Any:
@@ -868,8 +908,13 @@ class ExplorerStrategy:
 
     @property
     def status(self) -> Status:
-        """The explorer's status, as a `Status`."""
-        return _status_of(self._x.status)
+        """The explorer's status, as a `Status` (read several times a step: the last
+        translation is kept, since hashing an Enum member runs Python code)."""
+        raw = self._x.status
+        if raw is not self._raw_status:
+            self._raw_status = raw
+            self._status = _status_of(raw)
+        return self._status
 
     @property
     def memory(self) -> TerrainMemory:
@@ -891,12 +936,15 @@ class ExplorerStrategy:
     def _next_goal(self) -> None:
         size = np.array([self.terrain.width, self.terrain.height])
         points = self.rng.random((self.GOAL_DRAWS, 2)) * size
-        fresh = ~self.memory.covers_points(points) & ~self.terrain.contains_points(points)
-        if fresh.any():
-            # The nearest of the draws: random, so foragers spread, but near, so little is
-            # walked through ground already known.
-            near = np.hypot(*(points - self._x.position).T)
-            goal = points[int(np.argmin(np.where(fresh, near, np.inf)))]
+        # The nearest draw that is fresh (free ground outside the explored area): random, so
+        # foragers spread, but near, so little is walked through ground already known. Ties go
+        # to the lower index, as with argmin.
+        free = np.flatnonzero(~self.terrain.contains_points(points))
+        near = np.hypot(*(points[free] - self._x.position).T)
+        order = free[np.argsort(near, kind="stable")]
+        first = _first_uncovered(points[order], self.memory.all_capsules())
+        if first is not None:
+            goal = points[order[first]]
             self._x.go_to((float(goal[0]), float(goal[1])))
             return
         self._roaming = False

@@ -1,0 +1,323 @@
+"""The fast paths around the foragers give exactly what the plain ways give.
+
+Each fast path (the food grid, the one-pass data collector, the vectorised coverage buffers, the
+nearest-first goal test, the strategies' ``xy``, the cached true returns, the lazily built
+trajectories) is checked against the straightforward computation it replaces, value for value.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import mesa
+import numpy as np
+import pytest
+import shapely
+from shapely.geometry import LineString, Point
+
+from colony.community.food import FoodSupply
+from colony.community.metrics import CoverageTracker, _buffers, _chains
+from colony.community.model import ColonyModel, make_terrain
+from colony.community.strategies import (
+    ExplorerStrategy,
+    _first_uncovered,
+    explorer_class,
+    make_strategy,
+)
+from colony.geometry.capsule import points_in_capsules
+from colony.terrain import Terrain
+from tests.community._worlds import MODEL_KW, SMALL, free_point, one_box
+
+needs_explorer = pytest.mark.skipif(explorer_class() is None, reason="no colony.explorer")
+
+
+@pytest.fixture(scope="module")
+def terrain() -> Terrain:
+    return make_terrain(SMALL, 3)
+
+
+# ---------------------------------------------------------------------- food
+
+
+def scan(terrain: Terrain, supply: FoodSupply, point, radius: float) -> list[int]:
+    """`FoodSupply.visible_from` as it was: every patch, in id order."""
+    px, py = float(point[0]), float(point[1])
+    r2 = radius * radius
+    seen = []
+    for i, p in enumerate(supply.patches):
+        x, y = p.position
+        dx, dy = x - px, y - py
+        if dx * dx + dy * dy <= r2 and terrain.is_free((px, py), (x, y)):
+            seen.append(i)
+    return seen
+
+
+@pytest.mark.parametrize("radius", [25.0, 7.3, 400.0, 1e-9, 0.0])
+def test_the_food_grid_sees_what_a_full_scan_sees(terrain, radius):
+    rng = np.random.default_rng(4)
+    patches = [free_point(terrain, rng) for _ in range(25)]
+    supply = FoodSupply(patches, quantity=2)
+    size = np.array([terrain.width, terrain.height])
+    points = [tuple(p) for p in rng.random((3000, 2)) * (size + 100) - 50]  # some outside
+    for x, y in patches:  # on and about the circle of the radius, where rounding decides
+        for a in np.linspace(0.0, 2 * np.pi, 40, endpoint=False):
+            for f in (1 - 1e-15, 1.0, 1 + 1e-15):
+                points.append((x + f * radius * math.cos(a), y + f * radius * math.sin(a)))
+        points.append((x, y))
+    points += [(math.nan, 1.0), (math.inf, 2.0), (-math.inf, -math.inf)]
+    for p in points:
+        assert supply.visible_from(terrain, p, radius) == scan(terrain, supply, p, radius), p
+
+
+def test_the_food_grid_keeps_its_old_answers():
+    terrain = one_box()
+    supply = FoodSupply([(100.0, 20.0), (100.0, 180.0), (180.0, 100.0)], quantity=3)
+    assert supply.visible_from(terrain, np.array([100.0, 40.0]), 30) == [0]
+    assert supply.visible_from(terrain, (100.0, 40.0), 200.0) == [0, 2]
+    assert FoodSupply([], quantity=1).visible_from(terrain, (1.0, 1.0), 5.0) == []
+
+
+# ---------------------------------------------------------------------- data collector
+
+
+def plain_collector(model: ColonyModel) -> mesa.DataCollector:
+    """A plain Mesa collector with the model's own reporters."""
+    dc = model.datacollector
+    return mesa.DataCollector(
+        model_reporters=dict(dc.model_reporters), agent_reporters=dict(agent_reporters())
+    )
+
+
+def agent_reporters() -> dict[str, str]:
+    return {
+        "x": "x",
+        "y": "y",
+        "state": "state_name",
+        "distance_walked": "distance_walked",
+        "food_delivered": "food_delivered",
+    }
+
+
+@pytest.mark.parametrize(
+    ("strategy", "kw"),
+    [
+        ("random", {"regrowth": 0.2, "sharing": "patches"}),
+        ("omniscient", {"capacity": 2}),
+        pytest.param("explorer", {"sharing": "maps"}, marks=needs_explorer),
+    ],
+)
+def test_the_collector_records_what_plain_mesa_records(strategy, kw):
+    model = ColonyModel(**{**MODEL_KW, "strategy": strategy, "max_steps": 250, "seed": 3, **kw})
+    plain = plain_collector(model)
+    plain.collect(model)
+    while model.running:
+        model.step()
+        plain.collect(model)
+    dc = model.datacollector
+    assert list(dc.model_vars) == list(plain.model_vars)
+    assert list(dc.agent_reporters) == list(plain.agent_reporters)
+    for name, values in plain.model_vars.items():
+        # repr: the same type and the same float, NaN included
+        assert [repr(v) for v in dc.model_vars[name]] == [repr(v) for v in values], name
+    assert dc._agent_records.keys() == plain._agent_records.keys()
+    for step, rows in plain._agent_records.items():
+        assert repr(dc._agent_records[step]) == repr(rows), step
+    assert model.food_delivered > 0  # the run did something worth comparing
+    frame = dc.get_agent_vars_dataframe()
+    assert frame.equals(plain.get_agent_vars_dataframe())
+
+
+# ---------------------------------------------------------------------- coverage
+
+
+def old_geoms(tracker_seen: set, groups, quad_segs: int = 8) -> list:
+    """`CoverageTracker.add_groups`'s buffers as they were: per group, per chain, one object."""
+    geoms = []
+    for capsules, open_row in groups:
+        rows = np.asarray(capsules, dtype=np.float64).reshape(-1, 5)
+        fresh = []
+        for row in map(tuple, rows.tolist()):
+            if row not in tracker_seen:
+                tracker_seen.add(row)
+                fresh.append(row)
+        if open_row is not None:
+            fresh.append(tuple(np.asarray(open_row, dtype=np.float64).reshape(5).tolist()))
+        rows = np.array(fresh, dtype=np.float64).reshape(-1, 5)
+        if len(rows) == 0:
+            continue
+        joins = np.all(rows[1:, 0:2] == rows[:-1, 2:4], axis=1) & (rows[1:, 4] == rows[:-1, 4])
+        for part in np.split(rows, np.flatnonzero(~joins) + 1):
+            pts = np.concatenate([part[:, 0:2], part[-1:, 2:4]])
+            r = float(part[0, 4])
+            if len(pts) == 2 and np.array_equal(pts[0], pts[1]):
+                geoms.append(Point(pts[0]).buffer(r, quad_segs=quad_segs))
+            else:
+                geoms.append(LineString(pts).buffer(r, quad_segs=quad_segs))
+    return geoms
+
+
+def random_groups(rng: np.random.Generator, n: int) -> list:
+    """Foragers' capsule rows: chains (shared ends), breaks, dots, radius changes, repeats."""
+    groups = []
+    for _ in range(n):
+        k = int(rng.integers(0, 7))
+        p = rng.random(2) * 300
+        rows = []
+        for _ in range(k):
+            q = p if rng.random() < 0.2 else (p if rng.random() < 0.7 else rng.random(2) * 300)
+            q = q + (rng.random(2) - 0.5) * 20 if rng.random() < 0.8 else q
+            start = p if rng.random() < 0.8 else rng.random(2) * 300
+            r = 25.0 if rng.random() < 0.9 else 12.5
+            rows.append([*start, *q, r])
+            p = q
+        caps = np.array(rows, dtype=np.float64).reshape(-1, 5)
+        if len(caps) and rng.random() < 0.2:
+            caps = np.concatenate([caps, caps[:1]])  # a row seen twice
+        open_row = None
+        if rng.random() < 0.7:
+            open_row = np.array([*p, *(p + rng.random(2) * 3), 25.0])
+        groups.append((caps, open_row))
+    return groups
+
+
+def test_the_vectorised_buffers_are_the_per_chain_buffers():
+    rng = np.random.default_rng(8)
+    for _ in range(30):
+        groups = random_groups(rng, int(rng.integers(1, 12)))
+        want = old_geoms(set(), groups)
+        tracker = CoverageTracker(one_box())
+        fresh, starts = [], []
+        for caps, open_row in groups:
+            starts.append(len(fresh))
+            for row in map(tuple, caps.tolist()):
+                if row not in tracker._seen:
+                    tracker._seen.add(row)
+                    fresh.append(row)
+            if open_row is not None:
+                fresh.append(tuple(open_row.tolist()))
+        if not fresh:
+            assert want == []
+            continue
+        rows = np.array(fresh)
+        got = _buffers(rows, *_chains(rows, starts), 8)
+        assert [g.wkb for g in got] == [g.wkb for g in want]
+
+
+def test_the_coverage_union_is_the_same_geometry():
+    rng = np.random.default_rng(9)
+    terrain = one_box()
+    tracker = CoverageTracker(terrain)
+    seen: set = set()
+    union = None
+    for _ in range(6):
+        groups = random_groups(rng, 8)
+        tracker.add_groups(groups)
+        geoms = old_geoms(seen, groups)
+        if geoms:
+            new = shapely.union_all(geoms)
+            union = new if union is None else union.union(new)
+        assert tracker.explored.wkb == union.wkb
+    assert tracker.measure() > 0
+
+
+# ---------------------------------------------------------------------- goals
+
+
+def test_first_uncovered_is_the_memory_test_point_by_point():
+    rng = np.random.default_rng(2)
+    for trial in range(60):
+        k = int(rng.integers(0, 40))
+        caps = np.concatenate([rng.random((k, 4)) * 200, np.full((k, 1), 20.0)], axis=1)
+        if trial % 3 == 0 and k:
+            caps[:, 2:4] = caps[:, 0:2]  # discs
+        points = rng.random((int(rng.integers(0, 32)), 2)) * 200
+        if k and len(points):  # points on and about the edges of the capsules
+            a = caps[rng.integers(0, k, len(points))]
+            t = rng.random(len(points))[:, None]
+            on = a[:, 0:2] + t * (a[:, 2:4] - a[:, 0:2])
+            ang = rng.random(len(points)) * 2 * np.pi
+            f = rng.choice([1 - 1e-12, 1.0, 1 + 1e-12], len(points))
+            ring = on + (f * a[:, 4])[:, None] * np.stack([np.cos(ang), np.sin(ang)], axis=1)
+            points = np.where(rng.random((len(points), 1)) < 0.5, ring, points)
+        covered = points_in_capsules(points, caps)
+        want = int(np.argmin(covered)) if len(points) and not covered.all() else None
+        assert _first_uncovered(points, caps) == want
+
+
+@needs_explorer
+def test_exploring_goals_are_the_nearest_fresh_draws(terrain):
+    """The goal rule as it was: of all the draws, the nearest fresh one (argmin)."""
+    nav = ExplorerStrategy(
+        terrain, (200.0, 200.0), speed=3.0, view_radius=25.0, rng=np.random.default_rng(1)
+    )
+    goals: list[tuple[float, float]] = []
+    go_to, next_goal = nav._x.go_to, nav._next_goal
+    size = np.array([terrain.width, terrain.height])
+    checked = []
+
+    def record(goal):
+        goals.append(goal)
+        go_to(goal)
+
+    def check():
+        points = copy.deepcopy(nav.rng).random((nav.GOAL_DRAWS, 2)) * size
+        fresh = ~nav.memory.covers_points(points) & ~terrain.contains_points(points)
+        near = np.hypot(*(points - nav.position).T)
+        before = len(goals)
+        next_goal()
+        if fresh.any():
+            want = points[int(np.argmin(np.where(fresh, near, np.inf)))]
+            assert goals[before] == (float(want[0]), float(want[1]))
+        else:
+            assert not nav._roaming
+        checked.append(fresh.any())
+
+    nav._x.go_to = record
+    nav._next_goal = check
+    nav.explore()
+    for _ in range(1500):
+        nav.step()
+    assert len(checked) >= 5
+
+
+# ---------------------------------------------------------------------- strategies, model
+
+
+@pytest.mark.parametrize("name", ["omniscient", "random", "bug2", "explorer"])
+def test_xy_is_the_position(name, terrain):
+    if name == "explorer" and explorer_class() is None:
+        pytest.skip("no colony.explorer")
+    nav = make_strategy(
+        name, terrain, (200.0, 200.0), speed=3.0, view_radius=25.0, rng=np.random.default_rng(0)
+    )
+    nav.explore()
+    for _ in range(80):
+        nav.step()
+        xy = nav.xy
+        assert type(xy) is tuple and xy == tuple(nav.position.tolist())
+
+
+def test_true_returns_are_the_shortest_paths_cached():
+    model = ColonyModel(**{**MODEL_KW, "strategy": "omniscient", "max_steps": 2, "seed": 1})
+    for patch in model.food.patches:
+        want = float(model.terrain.shortest_path(patch.position, model.nest)[0])
+        assert model.true_return(patch.position) == want
+        assert model.true_return(patch.position) == want  # from the cache
+    assert len(model._paths) == len(model.food)
+
+
+def test_trajectories_are_built_when_read_and_are_a_copy():
+    model = ColonyModel(**{**MODEL_KW, "strategy": "random", "max_steps": 60, "seed": 2})
+    seen = [np.array([f.xy for f in model.foragers])]
+    first = None
+    while model.running:
+        model.step()
+        seen.append(np.array([f.xy for f in model.foragers]))
+        if model.steps == 25:
+            first = model.trajectories
+            first[:] = -1.0  # a copy: the model keeps its own
+    tracks = model.trajectories
+    assert tracks.shape == (model.steps + 1, model.n_foragers, 2)
+    assert np.array_equal(tracks, np.stack(seen))
+    assert first is not None and (first == -1.0).all()
