@@ -13,7 +13,10 @@ its strategy keeps a `TerrainMemory`, else the capsules of its own trajectory wi
 rows it has already united are remembered (a set of 5-tuples, so capsules merged into several
 memories by map sharing are united once), new rows are grouped into chains (consecutive rows
 sharing an end point and a radius), each chain is one ``LineString.buffer`` (the union of the
-capsules of a polyline of one radius is its buffer), and the union is intersected with the free
+capsules of a polyline of one radius is its buffer). Chains lying wholly inside the union already
+(most of them once foragers walk known ground: 81 % on valley.toml) are dropped by one prepared
+``contains`` test instead of being united; uniting them would change the union only by rounding
+(coverage equal to within an ulp or so). The union is intersected with the free
 space (rectangle minus obstacles) to measure it. Buffers approximate each disc by a polygon of
 ``4 * quad_segs`` sides (default 32), so coverage is low by at most about 0.6 % of the explored
 area. The model updates it every ``coverage_every`` steps and at the end (reporting the last
@@ -189,7 +192,15 @@ class CoverageTracker:
             return
         rows = np.array(fresh, dtype=np.float64)
         first, last = _chains(rows, starts)
-        new = shapely.union_all(_buffers(rows, first, last, self.quad_segs))
+        pieces = _buffers(rows, first, last, self.quad_segs)
+        if self._union is not None:
+            # Most pieces lie wholly inside the union already (foragers walking known ground):
+            # a prepared containment test is far cheaper than uniting them for nothing.
+            shapely.prepare(self._union)
+            pieces = pieces[~shapely.contains(self._union, pieces)]
+            if not len(pieces):
+                return
+        new = shapely.union_all(pieces)
         self._union = new if self._union is None else self._union.union(new)
 
     def measure(self) -> float:

@@ -204,21 +204,42 @@ def test_the_vectorised_buffers_are_the_per_chain_buffers():
         assert [g.wkb for g in got] == [g.wkb for g in want]
 
 
-def test_the_coverage_union_is_the_same_geometry():
+def test_the_coverage_union_is_the_union_of_every_piece():
+    """Pieces wholly inside the union are skipped: the union covers the same ground as uniting
+    every piece (shapely's exact overlay of all of them), up to rounding."""
     rng = np.random.default_rng(9)
     terrain = one_box()
     tracker = CoverageTracker(terrain)
     seen: set = set()
     union = None
-    for _ in range(6):
-        groups = random_groups(rng, 8)
+    shift = np.array([0.0, 0.0, 1e-3, 0.0, -1.0])
+    groups: list = []
+    for k in range(8):
+        if k % 2:  # known ground again: last time's capsules, a hair longer and 1 thinner
+            groups = [(np.asarray(caps) + shift, None) for caps, _ in groups if len(caps)]
+        else:
+            groups = random_groups(rng, 8)
         tracker.add_groups(groups)
         geoms = old_geoms(seen, groups)
         if geoms:
             new = shapely.union_all(geoms)
             union = new if union is None else union.union(new)
-        assert tracker.explored.wkb == union.wkb
+        got = tracker.explored
+        assert got.symmetric_difference(union).area <= 1e-9 * union.area
+        assert got.area == pytest.approx(union.area, rel=1e-12)
     assert tracker.measure() > 0
+
+
+def test_pieces_inside_the_union_leave_it_as_it_is():
+    tracker = CoverageTracker(one_box())
+    tracker.add_groups([(np.array([[50.0, 50.0, 150.0, 50.0, 30.0]]), None)])
+    before = tracker.explored
+    # Inside: a shorter, thinner capsule along the same spine; and the same open capsule.
+    tracker.add_groups([(np.array([[60.0, 52.0, 140.0, 52.0, 20.0]]), None)])
+    tracker.add_groups([(np.zeros((0, 5)), np.array([70.0, 50.0, 90.0, 50.0, 10.0]))])
+    assert tracker.explored is before
+    tracker.add_groups([(np.array([[150.0, 50.0, 250.0, 50.0, 30.0]]), None)])  # new ground
+    assert tracker.explored.area > before.area
 
 
 # ---------------------------------------------------------------------- goals
