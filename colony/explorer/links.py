@@ -18,7 +18,7 @@ Link states (paper, "TPN"/"TPI" and the link tables)
 - **vertex node - vertex node**, seeded from TPN (`Terrain.visibility`, exact): *impossible* when
   TPN says the vertices do not see each other (never tested again); *possible-1* while one of the
   two vertices is not seen yet; *possible-2* once both are seen and the segment is not yet wholly
-  explored (its covered stretches and the capsules already tested are kept); *exists*.
+  explored; *exists*.
 - **cut node - vertex node**, for the cut node's lifetime, seeded from the TPI column of its edge:
   *none* gives *impossible*; *whole* and *partial* give *possible-1*, then as above.
   **(deviation)** The paper runs test (a) for a *partial* pair when the cut node is made; here test
@@ -34,7 +34,9 @@ linked to the vertex node at the other end of its stretch (when that end is a ve
 segment runs along an obstacle edge and was seen from inside the view circle, so test (b) holds
 by construction and is not run; test (a) is run once (an edge is free on a valid terrain, but not
 where obstacles overlap, as on hand-made terrains built without validation, and a cut node's
-point is rounded, see `cut_point`).
+point is rounded, see `cut_point`). A cut node's link changes only when the node at the other
+end of its stretch vanishes (that end can only move by swallowing it), so the chain links are
+looked at for the new cut nodes and for those on an edge where a cut node appeared or vanished.
 
 **Trail nodes (deviation, decided).** The paper's graph holds memory nodes only, and nothing makes
 it connected: two nodes seen from different places need not see each other through explored
@@ -47,56 +49,87 @@ vertex is that vertex node), linked along the spines (each spine is checked with
 planned path uses it, `verify_path`). Trail nodes are not linked to memory nodes otherwise; the
 temporary end nodes link to them (`end_links`).
 
-Incremental test (b)
-====================
+Test (b), from scratch where something changed
+==============================================
 
-Every pending (*possible-2*) candidate keeps the stretches of its segment already covered, as an
-interval set in the segment parameter, and the number of the memory's closed capsules already
-tested. An update tests each candidate only against the capsules added since, and of those only
-the capsules whose bounding box meets the candidate's (a vectorised box test, then the exact
-segment-capsule intersection for the pairs left, `pair_params`). The open capsule (from the last
-turning point to the current position) grows, so it is tested every update and its stretches are
-not stored, as `TerrainMemory.covers_segment` does. When a candidate is covered it becomes a link
-(after test (a) for cut-node pairs) and its record is dropped.
+Nothing is kept per pending (*possible-2*) candidate: a vertex pair is pending when both vertices
+are seen, TPN holds it, and it is neither linked nor failed; a cut-node pair when its vertex is
+seen and its byte in the cut node's column says neither linked nor failed. A pending segment's
+coverage can only change when a capsule that meets it arrives, so an update tests (b), from
+scratch against all the explorer's capsules, exactly the candidates that
 
-Storage of the links (compact)
-==============================
+- became pending since the last update (a vertex seen, a cut node made), or
+- meet one of the capsules closed since the last update, or the open capsule (from the last
+  turning point to the current position; it grows, so it is tested every update).
 
-Every link between two vertex nodes is a TPN pair (test (a) is TPN, and the chain links along
-edges are TPN pairs too), so the links between vertex nodes are one bit per TPN pair
-(``m / 8`` bytes, allocated with the first such link), found from either end through a
-terrain-wide map from TPN CSR entry to pair index (`_tpn_index`, shared by every explorer of the
-terrain, with the pairs' lengths as `math.dist` gives them, so that a link's length is exactly the
-one the explorer computed). Links with a cut node or a trail node at one end (and, defensively,
-a vertex pair that is not in TPN or whose length differs) are kept in a small dict of dicts
-``{u: {w: length}}`` holding both directions. `graph` and `nx_graph` build a networkx graph on
-demand; the planner searches the bits and the dicts directly (`LinkGraph.shortest_through`).
+The second kind are found through a terrain-wide grid of the TPN segments (cell -> pairs,
+`colony.terrain.pair_index`) for vertex pairs, and through the cut nodes' columns (skipping a
+cut node whose edge's column box misses the capsule) for cut-node pairs; each is kept only if the
+capsule really meets its segment (`pair_params`' closed form). The test itself walks the
+explorer's capsule grid (`_CapsuleGrid`) along the segment from its start, collects the capsules'
+parameter intervals in order and joins them as `cover_pairs` does (sorted, gaps up to ``TOL``
+closed); it stops early when the run from ``t = 0`` has a gap that no capsule further on can close
+or already reaches ``t = 1``. The union of sets with gaps up to ``TOL`` closed does not depend on
+the order in which capsules are added, so this gives bit for bit what the former incremental test
+(covered stretches kept per candidate, each new capsule united in) gave: the same links, in the
+same update. Per update the work is (new capsules) x (nearby candidates) x (capsules near each),
+whatever the terrain's size. Covered cut-node pairs then pass test (a) before they become links.
 
-State held (per explorer) grows with what was seen, except the ``m / 8`` bytes of link bits:
-dicts keyed by node and by node pair, arrays of the pending candidates. The terrain-wide TPN and
-TPI are shared.
+Storage (compact, per explorer)
+===============================
+
+Why: the issue 8 budget is 2 MiB per forager on a 10,000-vertex terrain at half coverage, and
+the former storage (per pending candidate a dict entry, a key tuple and its covered stretches;
+columns copied per cut node; dicts per trail node and per link) held 56 MiB there, almost all of
+it for the 52,000 pending candidates. So the links and everything kept to update them are flat
+arrays, bytes and bits, with no Python object per link, candidate or trail node (0.35 MiB there):
+
+- links between vertex nodes: one bit per TPN pair (``m / 8`` bytes; every vertex-vertex link is
+  a TPN pair, chain links along edges too), found from either end through the shared map from
+  TPN CSR entry to pair (`colony.terrain.pair_index.PairIndex`), whose lengths are `math.dist`'s;
+- per vertex one byte (seen, a node of the graph) and the seen vertices in registration order;
+  per edge one byte (its chain link looked at);
+- per live cut node its id, edge and points (planner's and memory's) in `array` columns sorted by
+  id, and one byte per entry of its edge's TPI column (the column itself is read from TPI, not
+  copied): pending, linked or failed. Its links are the entries marked linked;
+- per closed capsule the nodes at its two ends and a flag byte: whether it holds a trail link
+  (its spine), made a link stored elsewhere, or has a link not verified yet. A trail node is the
+  capsule end where it first appeared (one int). Trail links and their lengths are implied by
+  the capsules (the memory's, append-only);
+- the capsule grid (cells of three view radii): per cell the latest run of consecutive capsules
+  listed there (runs of ids, linked per cell), about one run per capsule;
+- a small dict of dicts for the few links of any other kind (a trail node at a vertex seen later,
+  and, defensively, a vertex pair outside TPN or a length other than the implied one).
+
+Lengths that are not stored are recomputed with `colony.terrain.pair_index.math_dist`, which is
+`math.dist` bit for bit, so a link's length is exactly the one the explorer computed. Points are
+looked up without per-node dicts: a vertex through the terrain's shared point map, a trail node
+through the capsule grid (its point is a capsule end there). `graph` and `nx_graph` build a
+networkx graph on demand; the planner's search (`LinkGraph.shortest_through`) runs over the bits
+and a CSR of the other links built for the call. Terrain-wide tables (TPN, TPI, the pair index)
+and scratch stamps are shared by every explorer and not counted (`nbytes`).
 """
 
 from __future__ import annotations
 
+import bisect
 import itertools
 import math
 import sys
 import time
-import weakref
-from dataclasses import dataclass, field
+from array import array
 from enum import IntEnum
 from typing import TYPE_CHECKING, Any
 
 import networkx as nx
 import numpy as np
 
-from colony.geometry.capsule import cover_pairs, pair_params
-from colony.geometry.csr import expand_ranges
+from colony.geometry.capsule import _pair, cover_pairs, pair_params
 from colony.geometry.intervals import TOL, Pairs
 from colony.geometry.jit import njit
 from colony.geometry.primitives import orient2d_scalar
-from colony.terrain.tangent import enters_interior
+from colony.terrain.pair_index import PairIndex, math_dist, pair_index
+from colony.terrain.tables import scalar_tables
 
 if TYPE_CHECKING:
     from colony.explorer.memory import TerrainMemory
@@ -110,89 +143,27 @@ __all__ = [
     "pair_params",
 ]
 
-# Above this many capsules to test, candidates come from the capsule index, not box tests.
-_INDEX_FROM = 64
-
 # Labels of the temporary end nodes in the paths `LinkGraph.shortest_through` returns (the same
 # as `colony.explorer.planner.START` and ``GOAL``).
 START = "start"
 GOAL = "goal"
 
-
-# ---------------------------------------------------------------------- the shared TPN index
-
-
-@dataclass(frozen=True)
-class _TpnIndex:
-    """Terrain-wide look-ups over TPN pairs, shared by every explorer (see `_tpn_index`).
-
-    Attributes:
-        entry_pair: ``(2 m,)`` int32: the pair index of each CSR entry (both directions).
-        lengths: ``(m,)`` float64: each pair's length as `math.dist` of the vertices' points.
-    """
-
-    entry_pair: np.ndarray
-    lengths: np.ndarray
-
-
-# Keyed by the (immutable, identity-hashed) `Visibility`: built once per terrain, dropped with it.
-_TPN_INDEX: weakref.WeakKeyDictionary[Any, _TpnIndex] = weakref.WeakKeyDictionary()
-
-
-def _tpn_index(terrain: Any) -> _TpnIndex:
-    """The shared `_TpnIndex` of a terrain's TPN, built on first use."""
-    vis = terrain.visibility
-    got = _TPN_INDEX.get(vis)
-    if got is not None:
-        return got
-    n = int(vis.n_vertices)
-    rows = np.repeat(np.arange(n, dtype=np.int64), np.diff(vis.indptr))
-    cols = vis.indices.astype(np.int64)
-    keys = np.minimum(rows, cols) * n + np.maximum(rows, cols)
-    pairs = vis.pairs.astype(np.int64)
-    pair_keys = pairs[:, 0] * n + pairs[:, 1]  # ascending: the pairs are lexicographic
-    entry_pair = np.searchsorted(pair_keys, keys).astype(np.int32)
-    # The explorer's link lengths are `math.dist` of the float points; numpy's hypot may differ
-    # in the last bit, and the planner must return today's lengths exactly.
-    pts = terrain.vertices.tolist()
-    dist = math.dist
-    lengths = np.array([dist(pts[i], pts[j]) for i, j in vis.pairs.tolist()], dtype=np.float64)
-    entry_pair.setflags(write=False)
-    lengths.setflags(write=False)
-    got = _TpnIndex(entry_pair, lengths)
-    _TPN_INDEX[vis] = got
-    return got
-
-
-@njit
-def _find_pair(indptr, indices, entry_pair, a, b):  # pragma: no cover - compiled
-    """The TPN pair index of vertices ``a``, ``b`` (``-1``: not a TPN pair)."""
-    lo, hi = indptr[a], indptr[a + 1]
-    while lo < hi:
-        mid = (lo + hi) // 2
-        if indices[mid] < b:
-            lo = mid + 1
-        else:
-            hi = mid
-    if lo < indptr[a + 1] and indices[lo] == b:
-        return entry_pair[lo]
-    return -1
-
-
-@njit
-def _set_pairs(bits, indptr, indices, entry_pair, lengths, v):  # pragma: no cover - compiled
-    """``(neighbours, lengths)`` of the vertex-vertex links of vertex ``v`` (row order)."""
-    lo, hi = indptr[v], indptr[v + 1]
-    nb = np.empty(hi - lo, dtype=np.int64)
-    ln = np.empty(hi - lo, dtype=np.float64)
-    k = 0
-    for e in range(lo, hi):
-        p = entry_pair[e]
-        if bits[p >> 3] & (1 << (p & 7)):
-            nb[k] = indices[e]
-            ln[k] = lengths[p]
-            k += 1
-    return nb[:k], ln[:k]
+# Vertex flags (one byte per vertex).
+_SEEN = 1  # a vertex node, registered
+_IN_GRAPH = 2  # a node of the graph (linked once, or a start link's end), as networkx had it
+# Capsule flags (one byte per closed capsule).
+_HELD = 1  # the capsule holds the trail link along its spine (implied length)
+_MADE = 2  # its spine made a link stored elsewhere (a vertex bit, or the dict)
+_UNVERIFIED = 4  # that link is not checked with `Terrain.is_free` yet
+# States of a cut node's column entry (one byte each).
+_PENDING = 0
+_LINKED = 1
+_FAILED = 2
+_ANY = 1 << 40  # "any node" for `_caps_at`
+_GROW = 1.25  # growth factor of the grid's run arrays
+# Parameter margin of the early exits of `_seg_covered`: far above the rounding of a segment's
+# parameters at cell borders and of capsule intervals (segments long enough to span two cells).
+_EXIT_MARGIN = 1e-6
 
 
 class LinkState(IntEnum):
@@ -303,127 +274,6 @@ def coverage_of_segments(
     return covered, stretches
 
 
-class _CapsuleIndex:
-    """A coarse uniform grid listing, per cell, the capsules whose bounding box meets it (sparse).
-
-    Test (b) for a fresh segment (a temporary node's link, a new candidate) needs the capsules
-    the segment can meet; with many capsules (a long walk, merged maps) testing every capsule's
-    box costs segments x capsules. A capsule meeting the segment meets it at a point of some
-    cell the segment passes through, and it is listed in that cell, so the capsules of the cells
-    along the segment (a padded column walk on this grid, `_index_pairs`) are all the
-    candidates. Cells are about two view radii wide (at least 1/256 of the terrain).
-    """
-
-    def __init__(self, width: float, height: float, radius: float) -> None:
-        cell = max(2.0 * radius, max(width, height) / 256.0)
-        self.ncols = max(1, min(512, math.ceil(width / cell)))
-        self.nrows = max(1, min(512, math.ceil(height / cell)))
-        self._cw = width / self.ncols
-        self._ch = height / self.nrows
-        self._pad = 1e-9 * max(1.0, width, height)
-        self._cells: list[np.ndarray] = []
-        self._caps: list[np.ndarray] = []
-        self.n = 0
-        self._csr: tuple[np.ndarray, np.ndarray] | None = None
-
-    def add(self, caps: np.ndarray) -> None:
-        """Index the next capsules (their ids follow the ones indexed so far)."""
-        if len(caps) == 0:
-            return
-        r = caps[:, 4] + self._pad  # a hair wider: rounding never drops a cell the box meets
-        lo_x = np.minimum(caps[:, 0], caps[:, 2]) - r
-        hi_x = np.maximum(caps[:, 0], caps[:, 2]) + r
-        lo_y = np.minimum(caps[:, 1], caps[:, 3]) - r
-        hi_y = np.maximum(caps[:, 1], caps[:, 3]) + r
-        c0 = np.clip(np.floor(lo_x / self._cw), 0, self.ncols - 1).astype(np.int64)
-        c1 = np.clip(np.floor(hi_x / self._cw), 0, self.ncols - 1).astype(np.int64)
-        r0 = np.clip(np.floor(lo_y / self._ch), 0, self.nrows - 1).astype(np.int64)
-        r1 = np.clip(np.floor(hi_y / self._ch), 0, self.nrows - 1).astype(np.int64)
-        nc = c1 - c0 + 1
-        box, local = expand_ranges(np.zeros_like(nc), nc * (r1 - r0 + 1))
-        cells = (r0[box] + local // nc[box]) * self.ncols + c0[box] + local % nc[box]
-        self._cells.append(cells)
-        self._caps.append(box + self.n)
-        self.n += len(caps)
-        self._csr = None
-
-    def _table(self) -> tuple[np.ndarray, np.ndarray]:
-        """The ``(cell, capsule)`` entries sorted by cell (sparse: no table of all cells)."""
-        if self._csr is None:
-            cells = np.concatenate(self._cells) if self._cells else np.zeros(0, np.int64)
-            caps = np.concatenate(self._caps) if self._caps else np.zeros(0, np.int64)
-            order = np.argsort(cells, kind="stable")
-            self._cells, self._caps = [cells[order]], [caps[order]]
-            self._csr = (self._cells[0], self._caps[0])
-        return self._csr
-
-    def pairs(self, seg: np.ndarray, first: int = 0) -> tuple[np.ndarray, np.ndarray]:
-        """``(segment row, capsule id)`` of the indexed capsules (ids >= ``first``) each segment
-        may meet, without repeats."""
-        if len(seg) == 0 or self.n <= first:
-            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-        cells, caps = self._table()
-        return _index_pairs(
-            np.ascontiguousarray(seg, dtype=np.float64),
-            cells,
-            caps,
-            self.ncols,
-            self.nrows,
-            self._cw,
-            self._ch,
-            self._pad,
-            int(first),
-            self.n,
-        )
-
-
-@njit
-def _index_pairs(seg, cells, caps, ncols, nrows, cw, ch, pad, first, n):  # pragma: no cover
-    """`_CapsuleIndex.pairs`, compiled: walk each segment's columns, list the cells' capsules.
-
-    In each column band the segment's y range (padded by ``pad``) gives the rows; the cells
-    visited are a superset of those the segment meets, so no capsule that meets it is missed.
-    A stamp per capsule keeps each pair once.
-    """
-    k = seg.shape[0]
-    stamp = np.full(n, -1, dtype=np.int64)
-    out_s = np.empty(64, dtype=np.int64)
-    out_c = np.empty(64, dtype=np.int64)
-    m = 0
-    for s in range(k):
-        x0, y0, x1, y1 = seg[s, 0], seg[s, 1], seg[s, 2], seg[s, 3]
-        if x0 > x1:
-            x0, y0, x1, y1 = x1, y1, x0, y0
-        c0 = min(max(math.floor((x0 - pad) / cw), 0), ncols - 1)
-        c1 = min(max(math.floor((x1 + pad) / cw), 0), ncols - 1)
-        dx = x1 - x0
-        for col in range(c0, c1 + 1):
-            if dx > 0.0:
-                xa = max(x0, col * cw)
-                xb = min(x1, (col + 1) * cw)
-                if xb < xa:
-                    xa, xb = x0, x1  # rounding at the ends: take the whole segment
-                ya = y0 + (y1 - y0) * ((xa - x0) / dx)
-                yb = y0 + (y1 - y0) * ((xb - x0) / dx)
-            else:
-                ya, yb = y0, y1
-            ylo = min(ya, yb) - pad
-            yhi = max(ya, yb) + pad
-            r0 = min(max(math.floor(ylo / ch), 0), nrows - 1)
-            r1 = min(max(math.floor(yhi / ch), 0), nrows - 1)
-            for row in range(r0, r1 + 1):
-                cell = row * ncols + col
-                lo = np.searchsorted(cells, cell, side="left")
-                hi = np.searchsorted(cells, cell, side="right")
-                for q in range(lo, hi):
-                    c = caps[q]
-                    if c >= first and stamp[c] != s:
-                        stamp[c] = s
-                        out_s, out_c = _push(out_s, out_c, m, s, c)
-                        m += 1
-    return out_s[:m], out_c[:m]
-
-
 # ---------------------------------------------------------------------- cut node points
 
 _ULP = 2.0**-52
@@ -469,18 +319,914 @@ def cut_point(terrain: Any, edge: int, position: Any) -> tuple[float, float]:
     return (min(max(q[0], 0.0), width), min(max(q[1], 0.0), height))
 
 
+# ---------------------------------------------------------------------- the capsule grid
+
+
+class _CapsuleGrid:
+    """A coarse uniform grid listing, per cell, the explorer's capsules whose box meets it.
+
+    Test (b) needs the capsules a segment can meet. A capsule meeting the segment meets it at a
+    point of some cell the segment passes through, and it is listed in that cell, so the
+    capsules of the cells along the segment are all the candidates. Consecutive capsules of a
+    walk mostly share cells, so a cell lists *runs* of consecutive capsule ids: per cell the
+    latest run (``head``), each run ``[lo, hi]`` pointing at the cell's previous one (``nxt``);
+    a capsule extends its cell's latest run when that run ends at the capsule before it. Cells
+    are three view radii wide (at least 1/128 of the terrain): about one run per capsule.
+    """
+
+    def __init__(self, width: float, height: float, radius: float) -> None:
+        cell = max(3.0 * radius, max(width, height) / 128.0, 1e-300)
+        self.ncols = max(1, min(128, math.ceil(width / cell)))
+        self.nrows = max(1, min(128, math.ceil(height / cell)))
+        self.cw = max(width, 1e-300) / self.ncols
+        self.ch = max(height, 1e-300) / self.nrows
+        self.pad = 1e-9 * max(1.0, width, height)  # a hair wider: rounding never drops a cell
+        self.head = np.full(self.ncols * self.nrows, -1, dtype=np.int32)
+        self.lo = np.zeros(16, dtype=np.int32)
+        self.hi = np.zeros(16, dtype=np.int32)
+        self.nxt = np.zeros(16, dtype=np.int32)
+        self.n_runs = 0
+        self.n = 0  # capsules indexed
+        self._args: tuple[Any, ...] | None = None
+
+    def add(self, caps: np.ndarray) -> None:
+        """Index the capsules from ``self.n`` on (capsules are append-only)."""
+        if len(caps) <= self.n:
+            return
+        args = (self.ncols, self.nrows, self.cw, self.ch, self.pad)
+        need = self.n_runs + int(_count_cells(caps, self.n, len(caps), *args))
+        if need > self.lo.shape[0]:  # grown here, so that numpy owns (and counts) the arrays
+            cap = max(need, int(self.lo.shape[0] * _GROW) + 16)
+            for name in ("lo", "hi", "nxt"):
+                old = getattr(self, name)
+                new = np.zeros(cap, dtype=np.int32)
+                new[: self.n_runs] = old[: self.n_runs]
+                setattr(self, name, new)
+        self.n_runs = int(
+            _grid_add(
+                caps, self.n, len(caps), self.head, self.lo, self.hi, self.nxt, self.n_runs, *args
+            )
+        )
+        self.n = len(caps)
+        self._args = None
+        if self.lo.shape[0] > 2 * self.n_runs + 64:  # the bound was loose (many capsules at once)
+            cap = int(self.n_runs * _GROW) + 16
+            self.lo, self.hi, self.nxt = (x[:cap].copy() for x in (self.lo, self.hi, self.nxt))
+
+    def args(self) -> tuple[Any, ...]:
+        """The grid as one kernel argument: ``(head, lo, hi, nxt, ncols, nrows, cw, ch, pad)``."""
+        if self._args is not None:
+            return self._args
+        self._args = (
+            self.head,
+            self.lo,
+            self.hi,
+            self.nxt,
+            self.ncols,
+            self.nrows,
+            self.cw,
+            self.ch,
+            self.pad,
+        )
+        return self._args
+
+
+@njit
+def _cell(x, size, count):  # pragma: no cover - compiled
+    return min(max(math.floor(x / size), 0), count - 1)
+
+
+@njit
+def _cell_box(caps, k, ncols, nrows, cw, ch, pad):  # pragma: no cover - compiled
+    """The cells ``(c0, c1, r0, r1)`` of capsule ``k``'s box (padded by ``pad``)."""
+    r = caps[k, 4] + pad
+    c0 = _cell(min(caps[k, 0], caps[k, 2]) - r, cw, ncols)
+    c1 = _cell(max(caps[k, 0], caps[k, 2]) + r, cw, ncols)
+    r0 = _cell(min(caps[k, 1], caps[k, 3]) - r, ch, nrows)
+    r1 = _cell(max(caps[k, 1], caps[k, 3]) + r, ch, nrows)
+    return c0, c1, r0, r1
+
+
+@njit
+def _count_cells(caps, k0, k1, ncols, nrows, cw, ch, pad):  # pragma: no cover - compiled
+    """Cells of the boxes of capsules ``k0 .. k1 - 1`` (a bound on the runs they add)."""
+    total = 0
+    for k in range(k0, k1):
+        c0, c1, r0, r1 = _cell_box(caps, k, ncols, nrows, cw, ch, pad)
+        total += (c1 - c0 + 1) * (r1 - r0 + 1)
+    return total
+
+
+@njit
+def _grid_add(
+    caps, k0, k1, head, lo, hi, nxt, n_runs, ncols, nrows, cw, ch, pad
+):  # pragma: no cover - compiled
+    """`_CapsuleGrid.add`, compiled: list capsules ``k0 .. k1 - 1`` in the cells of their boxes
+    (the run arrays have room for one run per cell); returns the number of runs."""
+    for k in range(k0, k1):
+        c0, c1, r0, r1 = _cell_box(caps, k, ncols, nrows, cw, ch, pad)
+        for row in range(r0, r1 + 1):
+            for col in range(c0, c1 + 1):
+                cell = row * ncols + col
+                h = head[cell]
+                if h >= 0 and hi[h] == k - 1:
+                    hi[h] = k  # the cell's latest run goes on
+                    continue
+                lo[n_runs] = k
+                hi[n_runs] = k
+                nxt[n_runs] = h
+                head[cell] = n_runs
+                n_runs += 1
+    return n_runs
+
+
+@njit
+def _first_run(buf_lo, buf_hi, k, tol):  # pragma: no cover - compiled
+    """``(start, reach)`` of the first joined run of ``k`` sorted intervals (as `cover_pairs`)."""
+    if k == 0:
+        return math.inf, -math.inf
+    reach = buf_hi[0]
+    for q in range(1, k):
+        if buf_lo[q] > reach + tol:
+            break
+        if buf_hi[q] > reach:
+            reach = buf_hi[q]
+    return buf_lo[0], reach
+
+
+@njit
+def _seg_covered(  # pragma: no cover - compiled
+    ax, ay, bx, by, caps, limit, oc, has_oc, g, stamp, gen, tol, buf_lo, buf_hi
+):
+    """Test (b) for one segment: whether it lies in the union of capsules ``0 .. limit - 1`` (of
+    the grid ``g``, `_CapsuleGrid.args`) and the open capsule ``oc`` (if ``has_oc``).
+
+    The same answer as `cover_pairs` over every capsule: the parameter intervals (``hi > lo``:
+    a tangent counts as none) sorted by ``(lo, hi)``, runs with gaps up to ``tol`` joined, and
+    covered when a run spans ``[tol, 1 - tol]`` (only the first run can start by ``tol``). The
+    walk goes band by band (columns, or rows for a steep segment) from ``a`` to ``b``; after a
+    band, every capsule meeting the segment before the band's far border has been seen, so the
+    first run is final when it already reaches ``1 - tol`` or ends (plus ``tol``) before that
+    border, or when nothing starts by ``tol``. ``stamp`` (one per capsule) with the fresh value
+    ``gen`` lists each capsule once; ``buf_lo``, ``buf_hi`` need ``limit + 1`` rows.
+
+    Returns:
+        ``(covered, capsule intervals computed)``.
+    """
+    head, glo, ghi, gnx, ncols, nrows, cw, ch, pad = g
+    k = 0
+    n_pairs = 0
+    sxlo, sxhi = min(ax, bx), max(ax, bx)
+    sylo, syhi = min(ay, by), max(ay, by)
+    if has_oc:
+        lo, hi = _pair(ax, ay, bx, by, oc[0], oc[1], oc[2], oc[3], oc[4])
+        n_pairs += 1
+        if hi > lo:
+            buf_lo[0], buf_hi[0] = lo, hi
+            k = 1
+    dx, dy = bx - ax, by - ay
+    xmajor = abs(dx) >= abs(dy)
+    if xmajor:
+        u0, v0, u1, dv = ax, ay, bx, dy
+        us, vs, nu, nv = cw, ch, ncols, nrows
+    else:
+        u0, v0, u1, dv = ay, ax, by, dx
+        us, vs, nu, nv = ch, cw, nrows, ncols
+    du = u1 - u0
+    if du >= 0.0:
+        j, j1, step = _cell(u0 - pad, us, nu), _cell(u1 + pad, us, nu), 1
+    else:
+        j, j1, step = _cell(u0 + pad, us, nu), _cell(u1 - pad, us, nu), -1
+    while True:
+        # The segment's parameter range inside band j (the outer bands reach to infinity).
+        if du != 0.0:
+            lo_u = -math.inf if j == 0 else j * us
+            hi_u = math.inf if j == nu - 1 else (j + 1) * us
+            ta = min(max((lo_u - u0) / du, 0.0), 1.0)
+            tb = min(max((hi_u - u0) / du, 0.0), 1.0)
+            va, vb = v0 + dv * min(ta, tb), v0 + dv * max(ta, tb)
+            far = hi_u if step > 0 else lo_u
+            bound = (far - u0) / du - _EXIT_MARGIN if math.isfinite(far) else math.inf
+        else:
+            va, vb = v0, v0 + dv
+            bound = math.inf
+        for i in range(_cell(min(va, vb) - pad, vs, nv), _cell(max(va, vb) + pad, vs, nv) + 1):
+            r = head[i * ncols + j if xmajor else j * ncols + i]
+            while r >= 0:
+                for c in range(glo[r], min(ghi[r] + 1, limit)):
+                    if stamp[c] == gen:
+                        continue
+                    stamp[c] = gen
+                    x0, y0, x1, y1, rr = caps[c, 0], caps[c, 1], caps[c, 2], caps[c, 3], caps[c, 4]
+                    if (
+                        min(x0, x1) - rr > sxhi
+                        or max(x0, x1) + rr < sxlo
+                        or min(y0, y1) - rr > syhi
+                        or max(y0, y1) + rr < sylo
+                    ):
+                        continue  # the boxes miss: so does the capsule
+                    lo, hi = _pair(ax, ay, bx, by, x0, y0, x1, y1, rr)
+                    n_pairs += 1
+                    if hi > lo:  # a tangent (one point) counts as none (paper)
+                        w = k - 1  # insert, sorted by (lo, hi)
+                        while w >= 0 and (buf_lo[w] > lo or (buf_lo[w] == lo and buf_hi[w] > hi)):
+                            buf_lo[w + 1] = buf_lo[w]
+                            buf_hi[w + 1] = buf_hi[w]
+                            w -= 1
+                        buf_lo[w + 1] = lo
+                        buf_hi[w + 1] = hi
+                        k += 1
+                r = gnx[r]
+        if j == j1:
+            break
+        start, reach = _first_run(buf_lo, buf_hi, k, tol)
+        if start <= tol and reach >= 1.0 - tol:
+            return True, n_pairs
+        if bound > tol and start > tol:
+            return False, n_pairs
+        if start <= tol and reach + tol < bound:
+            return False, n_pairs
+        j += step
+    start, reach = _first_run(buf_lo, buf_hi, k, tol)
+    return start <= tol and reach >= 1.0 - tol, n_pairs
+
+
+@njit
+def _cover_many(seg, caps, limit, oc, has_oc, g, stamp, gen, tol):  # pragma: no cover
+    """`_seg_covered` for rows ``(ax, ay, bx, by)``; ``gen[0]`` is advanced."""
+    k = seg.shape[0]
+    out = np.zeros(k, dtype=np.bool_)
+    buf_lo = np.empty(limit + 1)
+    buf_hi = np.empty(limit + 1)
+    t = gen[0]
+    for s in range(k):
+        t += 1
+        out[s], _ = _seg_covered(
+            seg[s, 0],
+            seg[s, 1],
+            seg[s, 2],
+            seg[s, 3],
+            caps,
+            limit,
+            oc,
+            has_oc,
+            g,
+            stamp,
+            t,
+            tol,
+            buf_lo,
+            buf_hi,
+        )
+    gen[0] = t
+    return out
+
+
+# ---------------------------------------------------------------------- compiled queries
+
+
+@njit
+def _find_pair(indptr, indices, entry_pair, a, b):  # pragma: no cover - compiled
+    """The TPN pair index of vertices ``a``, ``b`` (``-1``: not a TPN pair)."""
+    lo, hi = indptr[a], indptr[a + 1]
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if indices[mid] < b:
+            lo = mid + 1
+        else:
+            hi = mid
+    if lo < indptr[a + 1] and indices[lo] == b:
+        return entry_pair[lo]
+    return -1
+
+
+@njit
+def _in_sorted(arr, lo, hi, x):  # pragma: no cover - compiled
+    """Index of ``x`` in the sorted ``arr[lo:hi]``, or ``-1``."""
+    end = hi
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if arr[mid] < x:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo if lo < end and arr[lo] == x else -1
+
+
+@njit
+def _bit(bits, p):  # pragma: no cover - compiled
+    return (bits[p >> 3] >> (p & 7)) & 1
+
+
+@njit
+def _set_pairs(bits, indptr, indices, entry_pair, lengths, v):  # pragma: no cover - compiled
+    """``(neighbours, lengths)`` of the vertex-vertex links of vertex ``v`` (row order)."""
+    lo, hi = indptr[v], indptr[v + 1]
+    nb = np.empty(hi - lo, dtype=np.int64)
+    ln = np.empty(hi - lo, dtype=np.float64)
+    k = 0
+    for e in range(lo, hi):
+        p = entry_pair[e]
+        if _bit(bits, p):
+            nb[k] = indices[e]
+            ln[k] = lengths[p]
+            k += 1
+    return nb[:k], ln[:k]
+
+
+@njit
+def _meets(sxlo, sylo, sxhi, syhi, bxlo, bylo, bxhi, byhi):  # pragma: no cover - compiled
+    return sxlo <= bxhi and sxhi >= bxlo and sylo <= byhi and syhi >= bylo
+
+
+@njit
+def _find_covered(
+    caps,
+    n_caps,
+    oc,
+    has_oc,
+    trig_lo,
+    g,
+    cstamp,
+    tpn,
+    vflags,
+    bits,
+    failed,
+    new_verts,
+    cuts,
+    new_cuts,
+    gen,
+    tol,
+):  # pragma: no cover - compiled
+    """The pending candidates to test, and their test (b) (see the module docstring).
+
+    Candidates: the pending pairs of the new vertices and new cut nodes, and every pending pair
+    whose segment meets a trigger capsule (closed ones ``trig_lo .. n_caps - 1``, and ``oc``).
+    Vertex pairs come from the shared TPN segment grid (``tpn``, `PairIndex.kernel_args`; each
+    listed once: ``ptake`` stamps those taken),
+    cut-node pairs from the live cut nodes' columns (``cuts``, `LinkGraph._cut_arrays`; ``mark``
+    per column entry).
+
+    Returns:
+        ``(pairs covered, column entries covered, their cut slots, their vertices, candidates
+        tested, capsule intervals computed)``.
+    """
+    indptr, indices, entry_pair, pairs, vx, vy = tpn[:6]
+    cell_ptr, cell_ij, tncols, tnrows, tcw, tch, tpad, ptake = tpn[6:]
+    cut_edge, cut_xy, cut_off, pool, edge_indptr, edge_vertices, edge_box = cuts
+    n_cut = cut_edge.shape[0]
+    t = gen[0] + 1
+    take = t
+    n_pairs = 0
+    vv = np.empty(64, dtype=np.int64)
+    nvv = 0
+    mark = np.zeros(pool.shape[0], dtype=np.uint8)
+    cq = np.empty(64, dtype=np.int64)
+    cs = np.empty(64, dtype=np.int64)
+    ncq = 0
+    # The new vertices' pairs: TPN rows, and the live cut nodes whose column holds them.
+    for q in range(new_verts.shape[0]):
+        v = new_verts[q]
+        for e in range(indptr[v], indptr[v + 1]):
+            p = entry_pair[e]
+            if vflags[indices[e]] & 1 and ptake[p] != take and not _bit(bits, p):
+                if _in_sorted(failed, 0, failed.shape[0], p) < 0:
+                    ptake[p] = take
+                    vv = _grow1(vv, nvv)
+                    vv[nvv] = p
+                    nvv += 1
+        for s in range(n_cut):
+            e = cut_edge[s]
+            lo = edge_indptr[e]
+            idx = _in_sorted(edge_vertices, lo, edge_indptr[e + 1], v)
+            w = cut_off[s] + idx - lo
+            if idx >= 0 and pool[w] == 0 and mark[w] == 0:
+                mark[w] = 1
+                cq, cs = _grow1(cq, ncq), _grow1(cs, ncq)
+                cq[ncq], cs[ncq] = w, s
+                ncq += 1
+    # The new cut nodes' pairs: their columns' seen vertices.
+    for q in range(new_cuts.shape[0]):
+        s = new_cuts[q]
+        e = cut_edge[s]
+        lo = edge_indptr[e]
+        for idx in range(lo, edge_indptr[e + 1]):
+            w = cut_off[s] + idx - lo
+            if vflags[edge_vertices[idx]] & 1 and pool[w] == 0 and mark[w] == 0:
+                mark[w] = 1
+                cq, cs = _grow1(cq, ncq), _grow1(cs, ncq)
+                cq[ncq], cs[ncq] = w, s
+                ncq += 1
+    # The pending pairs each trigger capsule meets.
+    n_closed = n_caps - trig_lo
+    for ti in range(n_closed + (1 if has_oc else 0)):
+        if ti < n_closed:
+            c = trig_lo + ti
+            x0, y0, x1, y1, rr = caps[c, 0], caps[c, 1], caps[c, 2], caps[c, 3], caps[c, 4]
+        else:
+            x0, y0, x1, y1, rr = oc[0], oc[1], oc[2], oc[3], oc[4]
+        bxlo, bxhi = min(x0, x1) - rr, max(x0, x1) + rr
+        bylo, byhi = min(y0, y1) - rr, max(y0, y1) + rr
+        for row in range(_cell(bylo - tpad, tch, tnrows), _cell(byhi + tpad, tch, tnrows) + 1):
+            for col in range(_cell(bxlo - tpad, tcw, tncols), _cell(bxhi + tpad, tcw, tncols) + 1):
+                cell = row * tncols + col
+                for q in range(cell_ptr[cell], cell_ptr[cell + 1]):
+                    # Most entries go at the first test (a vertex not seen), read in order.
+                    i, j = cell_ij[q, 0], cell_ij[q, 1]
+                    if not (vflags[i] & 1) or not (vflags[j] & 1):
+                        continue
+                    ax, ay, bx, by = vx[i], vy[i], vx[j], vy[j]
+                    if not _meets(
+                        min(ax, bx), min(ay, by), max(ax, bx), max(ay, by), bxlo, bylo, bxhi, byhi
+                    ):
+                        continue
+                    p = _find_pair(indptr, indices, entry_pair, i, j)
+                    if ptake[p] == take or _bit(bits, p):
+                        continue
+                    if _in_sorted(failed, 0, failed.shape[0], p) >= 0:
+                        continue
+                    lo, hi = _pair(ax, ay, bx, by, x0, y0, x1, y1, rr)
+                    n_pairs += 1
+                    if hi > lo:
+                        ptake[p] = take
+                        vv = _grow1(vv, nvv)
+                        vv[nvv] = p
+                        nvv += 1
+        for s in range(n_cut):
+            e = cut_edge[s]
+            px, py = cut_xy[4 * s], cut_xy[4 * s + 1]
+            if not _meets(
+                min(edge_box[e, 0], px),
+                min(edge_box[e, 1], py),
+                max(edge_box[e, 2], px),
+                max(edge_box[e, 3], py),
+                bxlo,
+                bylo,
+                bxhi,
+                byhi,
+            ):
+                continue  # no segment of this cut node's column comes near the capsule
+            lo = edge_indptr[e]
+            for idx in range(lo, edge_indptr[e + 1]):
+                w = cut_off[s] + idx - lo
+                u = edge_vertices[idx]
+                if pool[w] != 0 or mark[w] != 0 or not (vflags[u] & 1):
+                    continue
+                ax, ay = vx[u], vy[u]
+                if not _meets(
+                    min(ax, px), min(ay, py), max(ax, px), max(ay, py), bxlo, bylo, bxhi, byhi
+                ):
+                    continue
+                lo2, hi2 = _pair(ax, ay, px, py, x0, y0, x1, y1, rr)
+                n_pairs += 1
+                if hi2 > lo2:
+                    mark[w] = 1
+                    cq, cs = _grow1(cq, ncq), _grow1(cs, ncq)
+                    cq[ncq], cs[ncq] = w, s
+                    ncq += 1
+    # Test (b) from scratch for every candidate (vertex pairs i -> j, cut pairs vertex -> cut).
+    buf_lo = np.empty(n_caps + 1)
+    buf_hi = np.empty(n_caps + 1)
+    out_vv = np.empty(nvv, dtype=np.int64)
+    m_vv = 0
+    for q in range(nvv):
+        p = vv[q]
+        i, j = pairs[p, 0], pairs[p, 1]
+        t += 1
+        cov, k = _seg_covered(
+            vx[i],
+            vy[i],
+            vx[j],
+            vy[j],
+            caps,
+            n_caps,
+            oc,
+            has_oc,
+            g,
+            cstamp,
+            t,
+            tol,
+            buf_lo,
+            buf_hi,
+        )
+        n_pairs += k
+        if cov:
+            out_vv[m_vv] = p
+            m_vv += 1
+    out_q = np.empty(ncq, dtype=np.int64)
+    out_s = np.empty(ncq, dtype=np.int64)
+    out_u = np.empty(ncq, dtype=np.int64)
+    m_c = 0
+    for q in range(ncq):
+        w, s = cq[q], cs[q]
+        u = edge_vertices[edge_indptr[cut_edge[s]] + w - cut_off[s]]
+        t += 1
+        cov, k = _seg_covered(
+            vx[u],
+            vy[u],
+            cut_xy[4 * s],
+            cut_xy[4 * s + 1],
+            caps,
+            n_caps,
+            oc,
+            has_oc,
+            g,
+            cstamp,
+            t,
+            tol,
+            buf_lo,
+            buf_hi,
+        )
+        n_pairs += k
+        if cov:
+            out_q[m_c], out_s[m_c], out_u[m_c] = w, s, u
+            m_c += 1
+    gen[0] = t
+    return out_vv[:m_vv], out_q[:m_c], out_s[:m_c], out_u[:m_c], nvv + ncq, n_pairs
+
+
+@njit
+def _grow1(arr, n):  # pragma: no cover - compiled
+    """``arr`` with room for one more item after ``n`` (doubled when full)."""
+    if n < arr.shape[0]:
+        return arr
+    out = np.empty(2 * arr.shape[0] + 8, dtype=arr.dtype)
+    out[:n] = arr[:n]
+    return out
+
+
+@njit
+def _end_candidates(
+    px,
+    py,
+    near,
+    seen,
+    vx,
+    vy,
+    vprev,
+    vnext,
+    cut_id,
+    cut_xy,
+    caps,
+    n_caps,
+    oc,
+    has_oc,
+    g,
+    n_reg,
+    cap_a,
+    cap_b,
+    trail_ref,
+    skip,
+    stamp,
+    gen,
+    tol,
+):  # pragma: no cover - compiled
+    """The nodes whose segment from ``(px, py)`` passes test (b), for `LinkGraph.end_links`.
+
+    Candidates, in this order: the seen vertices passing the wedge test (it is
+    `colony.terrain.tangent.enters_interior` of the direction from the vertex to the point, the
+    same products, so the same signs; a vertex at the point passes), the live cut nodes, and the
+    trail nodes within ``near`` (`math_dist`; each found at its first capsule end), in creation
+    order; the ids in ``skip`` (sorted) are left out. Returns ``(ids, x, y)``.
+    """
+    head, glo, ghi, gnx, ncols, nrows, cw, ch, pad = g
+    n_seen, n_cut = seen.shape[0], cut_id.shape[0]
+    ids = np.empty(n_seen + n_cut + 8, dtype=np.int64)
+    xs = np.empty(ids.shape[0])
+    ys = np.empty(ids.shape[0])
+    m = 0
+    for q in range(n_seen):
+        v = seen[q]
+        dx, dy = px - vx[v], py - vy[v]
+        if dx != 0.0 or dy != 0.0:
+            a, b = vprev[v], vnext[v]
+            tpx, tpy = vx[a] - vx[v], vy[a] - vy[v]
+            tnx, tny = vx[b] - vx[v], vy[b] - vy[v]
+            convex = (tnx * tpy - tny * tpx) > 0.0
+            p_ = (tnx * dy - tny * dx) > 0.0
+            q_ = (dx * tpy - dy * tpx) > 0.0
+            if (p_ and q_) if convex else (p_ or q_):
+                continue
+        ids[m], xs[m], ys[m] = v, vx[v], vy[v]
+        m += 1
+    for s in range(n_cut):
+        ids[m], xs[m], ys[m] = cut_id[s], cut_xy[4 * s], cut_xy[4 * s + 1]
+        m += 1
+    first = m
+    if near > 0.0 and trail_ref.shape[0] > 0:
+        r0 = _cell(py - near - pad, ch, nrows)
+        r1 = _cell(py + near + pad, ch, nrows)
+        c0 = _cell(px - near - pad, cw, ncols)
+        c1 = _cell(px + near + pad, cw, ncols)
+        for row in range(r0, r1 + 1):
+            for col in range(c0, c1 + 1):
+                r = head[row * ncols + col]
+                while r >= 0:
+                    for k in range(glo[r], min(ghi[r] + 1, n_reg)):
+                        for end in range(2):
+                            t = cap_a[k] if end == 0 else cap_b[k]
+                            if t >= 0 or trail_ref[-1 - t] != 2 * k + end:
+                                continue  # a vertex, or not where the trail node first appeared
+                            qx, qy = caps[k, 2 * end], caps[k, 2 * end + 1]
+                            lim = near * 1.000001  # a cheap box first (far outside it)
+                            if abs(qx - px) > lim or abs(qy - py) > lim:
+                                continue
+                            if math_dist(px, py, qx, qy) <= near:
+                                ids = _grow1(ids, m)
+                                xs = _grow1(xs, m)
+                                ys = _grow1(ys, m)
+                                ids[m], xs[m], ys[m] = t, qx, qy
+                                m += 1
+                    r = gnx[r]
+        order = np.argsort(-ids[first:m])  # -1 first: creation order
+        ids[first:m] = ids[first:m][order]
+        xs[first:m] = xs[first:m][order]
+        ys[first:m] = ys[first:m][order]
+    buf_lo = np.empty(n_caps + 1)
+    buf_hi = np.empty(n_caps + 1)
+    keep = 0
+    t = gen[0]
+    for q in range(m):
+        if skip.shape[0] and _in_sorted(skip, 0, skip.shape[0], ids[q]) >= 0:
+            continue
+        t += 1
+        cov, _ = _seg_covered(
+            px, py, xs[q], ys[q], caps, n_caps, oc, has_oc, g, stamp, t, tol, buf_lo, buf_hi
+        )
+        if cov:
+            ids[keep], xs[keep], ys[keep] = ids[q], xs[q], ys[q]
+            keep += 1
+    gen[0] = t
+    return ids[:keep], xs[:keep], ys[:keep]
+
+
+@njit
+def _cell_runs(px, py, g):  # pragma: no cover - compiled
+    """The first run of the cell of point ``(px, py)``."""
+    head, _, _, _, ncols, nrows, cw, ch, _ = g
+    return head[_cell(py, ch, nrows) * ncols + _cell(px, cw, ncols)]
+
+
+@njit
+def _trail_at_point(px, py, caps, limit, cap_a, cap_b, g):  # pragma: no cover - compiled
+    """The trail node at ``(px, py)`` among capsules ``0 .. limit - 1`` (``0``: none).
+
+    A trail node is a capsule end; every capsule ending at a point is listed in its cell.
+    """
+    glo, ghi, gnx = g[1], g[2], g[3]
+    r = _cell_runs(px, py, g)
+    while r >= 0:
+        for k in range(glo[r], min(ghi[r] + 1, limit)):
+            if cap_a[k] < 0 and caps[k, 0] == px and caps[k, 1] == py:
+                return cap_a[k]
+            if cap_b[k] < 0 and caps[k, 2] == px and caps[k, 3] == py:
+                return cap_b[k]
+        r = gnx[r]
+    return 0
+
+
+@njit
+def _caps_at(  # pragma: no cover - compiled
+    node, other, want, limit, caps, cap_a, cap_b, cap_flag, trail_ref, vx, vy, g
+):
+    """Capsules ``< limit`` with ``flag & want``, an end node ``node`` (a vertex or a trail node)
+    and the other end ``other`` (``_ANY``: any), each once (ascending)."""
+    glo, ghi, gnx = g[1], g[2], g[3]
+    if node >= 0:
+        px, py = vx[node], vy[node]
+    else:
+        ref = trail_ref[-1 - node]
+        px, py = caps[ref >> 1, 2 * (ref & 1)], caps[ref >> 1, 2 * (ref & 1) + 1]
+    out = np.empty(8, dtype=np.int64)
+    m = 0
+    r = _cell_runs(px, py, g)
+    while r >= 0:
+        for k in range(glo[r], min(ghi[r] + 1, limit)):
+            if not (cap_flag[k] & want):
+                continue
+            a, b = cap_a[k], cap_b[k]
+            if (a == node and (other == _ANY or b == other)) or (
+                b == node and (other == _ANY or a == other)
+            ):
+                out = _grow1(out, m)
+                out[m] = k
+                m += 1
+        r = gnx[r]
+    return np.sort(out[:m])
+
+
+@njit
+def _other_csr(
+    n, n_trail, caps, n_reg, cap_a, cap_b, cap_flag, cuts, vx, vy, ex_src, ex_dst, ex_w
+):  # pragma: no cover - compiled
+    """The links that are not vertex bits as a CSR over compact ids (see `shortest_through`).
+
+    Compact ids: vertex ``v``; trail node ``t`` -> ``n - 1 - t``; cut slot ``s`` ->
+    ``n + n_trail + s``. A node's row lists its dict links, then its capsule (trail) links by
+    capsule, then its cut-node links by slot and column. Returns ``(offsets, neighbours,
+    lengths)``.
+    """
+    cut_edge, cut_xy, cut_off, pool, edge_indptr, edge_vertices, _ = cuts
+    n_cut = cut_edge.shape[0]
+    total = n + n_trail + n_cut
+    deg = np.zeros(total + 1, dtype=np.int64)
+    for q in range(ex_src.shape[0]):
+        deg[ex_src[q] + 1] += 1
+    for k in range(n_reg):
+        if cap_flag[k] & 1:
+            a, b = cap_a[k], cap_b[k]
+            deg[(a if a >= 0 else n - 1 - a) + 1] += 1
+            deg[(b if b >= 0 else n - 1 - b) + 1] += 1
+    for s in range(n_cut):
+        e = cut_edge[s]
+        lo = edge_indptr[e]
+        for idx in range(lo, edge_indptr[e + 1]):
+            if pool[cut_off[s] + idx - lo] == 1:
+                deg[n + n_trail + s + 1] += 1
+                deg[edge_vertices[idx] + 1] += 1
+    for i in range(total):
+        deg[i + 1] += deg[i]
+    fill = deg[:total].copy()
+    nbr = np.empty(deg[total], dtype=np.int64)
+    wt = np.empty(deg[total], dtype=np.float64)
+    for q in range(ex_src.shape[0]):
+        u = ex_src[q]
+        nbr[fill[u]] = ex_dst[q]
+        wt[fill[u]] = ex_w[q]
+        fill[u] += 1
+    for k in range(n_reg):
+        if cap_flag[k] & 1:
+            a, b = cap_a[k], cap_b[k]
+            ia = a if a >= 0 else n - 1 - a
+            ib = b if b >= 0 else n - 1 - b
+            d = math_dist(caps[k, 0], caps[k, 1], caps[k, 2], caps[k, 3])
+            nbr[fill[ia]] = ib
+            wt[fill[ia]] = d
+            fill[ia] += 1
+            nbr[fill[ib]] = ia
+            wt[fill[ib]] = d
+            fill[ib] += 1
+    for s in range(n_cut):
+        e = cut_edge[s]
+        lo = edge_indptr[e]
+        ic = n + n_trail + s
+        for idx in range(lo, edge_indptr[e + 1]):
+            if pool[cut_off[s] + idx - lo] == 1:
+                v = edge_vertices[idx]
+                d = math_dist(vx[v], vy[v], cut_xy[4 * s], cut_xy[4 * s + 1])
+                nbr[fill[ic]] = v
+                wt[fill[ic]] = d
+                fill[ic] += 1
+                nbr[fill[v]] = ic
+                wt[fill[v]] = d
+                fill[v] += 1
+    return deg, nbr, wt
+
+
+@njit
+def _count_pending(
+    seen, vflags, bits, failed, indptr, indices, entry_pair, cuts
+):  # pragma: no cover
+    """Number of candidates in state possible-2."""
+    cut_edge, _, cut_off, pool, edge_indptr, edge_vertices, _ = cuts
+    k = 0
+    for q in range(seen.shape[0]):
+        v = seen[q]
+        for e in range(indptr[v], indptr[v + 1]):
+            u = indices[e]
+            if u > v and vflags[u] & 1:
+                p = entry_pair[e]
+                if not _bit(bits, p) and _in_sorted(failed, 0, failed.shape[0], p) < 0:
+                    k += 1
+    for s in range(cut_edge.shape[0]):
+        e = cut_edge[s]
+        lo = edge_indptr[e]
+        for idx in range(lo, edge_indptr[e + 1]):
+            if pool[cut_off[s] + idx - lo] == 0 and vflags[edge_vertices[idx]] & 1:
+                k += 1
+    return k
+
+
+# Scratch shared by every link graph (no state between calls): one stamp per capsule for the
+# coverage walks, and the counter the stamps take their fresh values from.
+_SCRATCH: dict[str, np.ndarray] = {
+    "caps": np.zeros(1024, dtype=np.int64),
+    "gen": np.ones(1, dtype=np.int64),
+}
+_NO_CAPSULE = np.zeros(5)
+_NO_INT = np.zeros(0, dtype=np.int64)
+_NO_FLOAT = np.zeros(0)
+_DIST_EXACT: list[bool] = []
+
+
+def _implied(length: float, implied: float) -> bool:
+    """Whether a link of ``length`` may be stored with its length implied (``implied``, its
+    `math.dist` from the points the kernels recompute it from with `math_dist`).
+
+    Only when the two agree, and only if `math_dist` is `math.dist` on this interpreter (checked
+    once on a sample): otherwise lengths computed in Python and in the kernels could differ in
+    the last bit, and every such link goes to the dict with its own length.
+    """
+    if not _DIST_EXACT:
+        rng = np.random.default_rng(0)
+        pts = (rng.uniform(0.0, 1e4, (512, 4)) * rng.uniform(0.0, 1.0, (512, 1))).tolist()
+        _DIST_EXACT.append(all(math_dist(*r) == math.dist(r[:2], r[2:]) for r in pts))
+    return _DIST_EXACT[0] and length == implied
+
+
+def _cap_stamp(n: int) -> np.ndarray:
+    """The shared capsule stamps, with room for ``n`` capsules."""
+    got = _SCRATCH["caps"]
+    if got.shape[0] < n:
+        got = np.zeros(max(n, 2 * got.shape[0]), dtype=np.int64)
+        _SCRATCH["caps"] = got
+    return got
+
+
+class _PointView:
+    """``point -> node`` for the planner (``get``, ``in``), without a dict per node."""
+
+    __slots__ = ("_find", "_values")
+
+    def __init__(self, find: Any, values: Any) -> None:
+        self._find = find
+        self._values = values
+
+    def get(self, point: Any, default: Any = None) -> Any:
+        got = self._find((float(point[0]), float(point[1])))
+        return default if got is None else got
+
+    def __contains__(self, point: Any) -> bool:
+        return self.get(point) is not None
+
+    def __getitem__(self, point: Any) -> int:
+        got = self.get(point)
+        if got is None:
+            raise KeyError(point)
+        return got
+
+    def values(self) -> list[int]:
+        return self._values()
+
+    def __len__(self) -> int:
+        return len(self._values())
+
+
+class _CutView:
+    """The live cut node ids (``in``, iteration, ``len``)."""
+
+    __slots__ = ("_links",)
+
+    def __init__(self, links: LinkGraph) -> None:
+        self._links = links
+
+    def __contains__(self, node: Any) -> bool:
+        return self._links._cut_slot(node) is not None
+
+    def __iter__(self) -> Any:
+        return iter(list(self._links._cut_id))
+
+    def __len__(self) -> int:
+        return len(self._links._cut_id)
+
+
 # ---------------------------------------------------------------------- the link graph
 
 
-@dataclass
-class _Cut:
-    """What the link graph keeps of a live cut node (for its lifetime)."""
+class _Column:
+    """A growing numpy column: appended from Python, read by the kernels (`view`, `data`).
 
-    edge: int
-    position: tuple[float, float]  # the planner's point (`cut_point`)
-    raw: tuple[float, float]  # the memory's point
-    column: dict[int, int]  # TPI column of its edge: vertex -> state (PARTIAL or WHOLE)
-    failed: set[int] = field(default_factory=set)  # vertices for which test (a) failed
+    Numpy arrays rather than `array.array`: a kernel's argument may outlive the call for a while
+    (numba keeps it in a frame of a caught exception while it compiles), and a buffer with a
+    view alive cannot be resized; a numpy column is replaced when it grows, never resized.
+    """
+
+    def __init__(self, dtype: Any) -> None:
+        self.data = np.zeros(16, dtype=dtype)
+        self.n = 0
+
+    def append(self, value: int) -> None:
+        if self.n == self.data.shape[0]:
+            grown = np.zeros(int(self.n * _GROW) + 16, dtype=self.data.dtype)
+            grown[: self.n] = self.data
+            self.data = grown
+        self.data[self.n] = value
+        self.n += 1
+
+    @property
+    def view(self) -> np.ndarray:
+        return self.data[: self.n]
+
+    def __len__(self) -> int:
+        return self.n
+
+    def __getitem__(self, k: int) -> int:
+        return int(self.data[k])
+
+    def __setitem__(self, k: int, value: int) -> None:
+        self.data[k] = value
+
+    def tolist(self) -> list[int]:
+        return self.view.tolist()
 
 
 class LinkGraph:
@@ -503,38 +1249,36 @@ class LinkGraph:
     def __init__(self, memory: TerrainMemory) -> None:
         self.memory = memory
         self.terrain = memory.terrain
-        self._n = self.terrain.n_vertices
-        self._vis = self.terrain.visibility if self._n else None
-        self._tpn: _TpnIndex | None = None  # the shared TPN index (with the first vertex link)
-        self._bits = bytearray()  # one bit per TPN pair: linked (allocated with the first link)
-        self._dyn: dict[int, dict[int, float]] = {}  # other links, both directions
-        self._dyn_version = 0  # bumped whenever _dyn changes (its CSR form is cached)
-        self._dyn_csr: tuple[Any, ...] | None = None
-        # Vertices that are nodes of the graph (networkx's: linked once, or a start link's end;
-        # a vertex stays a node when its links are dropped), one byte each.
-        self._in_graph = bytearray(self._n)
-        self._ghosts: set[int] = set()  # other ids a start link made nodes (networkx did)
+        self._n = int(self.terrain.n_vertices)
+        self._pi: PairIndex | None = None  # the shared tables (first update)
+        self._scalar: Any = None  # the terrain's shared `ScalarTables` (first use)
+        self._vflag = bytearray(self._n)  # _SEEN | _IN_GRAPH per vertex
+        self._seen = _Column(np.int32)  # vertex nodes, in registration order
+        self._n_in_graph = 0
+        self._bits = bytearray()  # one bit per TPN pair: linked (first update)
+        self._full = bytearray()  # one byte per edge: its chain link was looked at
+        self._n_full = 0
+        self._failed: set[tuple[int, int]] = set()  # vertex and trail pairs whose test (a) failed
+        self._failed_ids: np.ndarray | None = None  # their TPN pairs, sorted (cached)
+        self._extra: dict[Any, dict[Any, float]] = {}  # links of other kinds, both directions
+        self._dup_at: dict[tuple[float, float], int] = {}  # a point several vertices share
+        self._ghosts: set[Any] = set()  # other ids a start link made nodes (networkx did)
         self._n_links = 0
-        self._pos: dict[int, tuple[float, float]] = {}
-        self._vertices: set[int] = set()
-        self._vertex_at: dict[tuple[float, float], int] = {}
-        self._cuts: dict[int, _Cut] = {}
-        self._full: set[int] = set()
-        self._trail_at: dict[tuple[float, float], int] = {}
-        self._next_trail = -1
-        self._trail_caps = 0
-        # Pending (possible-2) candidates in slots: key (i < j), segment, capsules tested, covered
-        # stretches.
-        self._slot: dict[tuple[int, int], int] = {}
-        self._keys: list[tuple[int, int] | None] = []
-        self._seg = np.zeros((16, 4))
-        self._tested = np.full(16, -1, dtype=np.int64)
-        self._cov: list[Pairs] = []
-        self._free_slots: list[int] = []
-        self._of_cut: dict[int, set[tuple[int, int]]] = {}
-        self._failed: set[tuple[int, int]] = set()  # vertex pairs whose test (a) failed (none)
-        self._unverified: set[tuple[int, int]] = set()  # trail links not checked yet
-        self._index: _CapsuleIndex | None = None
+        # Live cut nodes, sorted by id: edge, points (planner x, y, memory x, y), column offset.
+        self._cut_id = array("q")
+        self._cut_edge = array("q")
+        self._cut_xy = array("d")
+        self._cut_off = array("q")
+        self._pool = bytearray()  # column entries: _PENDING, _LINKED or _FAILED
+        self._pool_dead = 0
+        self._cut_lost: dict[int, set[int]] = {}  # failed chain links outside the column
+        # Closed capsules: the nodes at their ends and a flag; trail node t's first capsule end.
+        self._cap_a = _Column(np.int32)
+        self._cap_b = _Column(np.int32)
+        self._cap_flag = _Column(np.uint8)
+        self._trail_ref = _Column(np.int32)  # 2 k + end
+        self._tested_caps = 0
+        self._grid: _CapsuleGrid | None = None
         self._seen_key: tuple[Any, ...] | None = None
         self.stats: dict[str, float] = {
             "updates": 0,
@@ -567,16 +1311,21 @@ class LinkGraph:
 
     def _to_nx(self, *, pos: bool) -> nx.Graph:
         g = nx.Graph()
-        nodes = [int(v) for v in np.flatnonzero(np.frombuffer(self._in_graph, np.uint8))]
-        nodes += list(self._cuts)
+        flags = np.frombuffer(bytes(self._vflag), np.uint8)
+        nodes: list[Any] = [int(v) for v in np.flatnonzero(flags & _IN_GRAPH)]
+        nodes += list(self._cut_id)
         nodes += list(range(-1, self._next_trail, -1))
         nodes += sorted(self._ghosts)
         if pos:
-            g.add_nodes_from((u, {"pos": self._pos[u]}) for u in nodes)
+            g.add_nodes_from((u, {"pos": self.position(u)}) for u in nodes)
         else:
             g.add_nodes_from(nodes)
         g.add_weighted_edges_from(self.edges(data=True))
         return g
+
+    @property
+    def _next_trail(self) -> int:
+        return -1 - len(self._trail_ref)
 
     def has_node(self, node: Any) -> bool:
         """Whether ``node`` is a node of the graph (`nx_graph`'s nodes, without building it)."""
@@ -584,17 +1333,15 @@ class LinkGraph:
             return False
         node = int(node)
         if 0 <= node < self._n:
-            return bool(self._in_graph[node])
+            return bool(self._vflag[node] & _IN_GRAPH)
         if node < 0 and node > self._next_trail:
             return True
-        return node in self._cuts or node in self._ghosts
+        return self._cut_slot(node) is not None or node in self._ghosts
 
     @property
     def n_nodes(self) -> int:
         """Number of nodes (`has_node`), without building a graph."""
-        return (
-            self._in_graph.count(1) + len(self._cuts) + (-1 - self._next_trail) + len(self._ghosts)
-        )
+        return self._n_in_graph + len(self._cut_id) + len(self._trail_ref) + len(self._ghosts)
 
     @property
     def n_links(self) -> int:
@@ -604,79 +1351,145 @@ class LinkGraph:
     def edges(self, data: bool = False) -> Any:
         """Iterate over the links: ``(u, w)``, or ``(u, w, length)`` with ``data``.
 
-        Vertex-vertex links first (``u < w``), then the others (each once).
+        Vertex-vertex bits first (``u < w``), then the dict's links, the trail links along the
+        capsules and the cut nodes' links (each once, ``u < w``).
         """
-        if self._bits and self._tpn is not None:
-            vis = self._vis
-            assert vis is not None
-            bits = np.unpackbits(np.frombuffer(self._bits, np.uint8), bitorder="little")
-            idx = np.flatnonzero(bits[: vis.n_pairs])
-            pairs = vis.pairs[idx].tolist()
+        pi = self._pi
+        if self._bits and pi is not None:
+            bits = np.unpackbits(np.frombuffer(bytes(self._bits), np.uint8), bitorder="little")
+            idx = np.flatnonzero(bits[: pi.n_pairs])
+            pairs = pi.pairs[idx].tolist()
             if data:
-                lengths = self._tpn.lengths[idx].tolist()
-                for (u, w), d in zip(pairs, lengths, strict=True):
+                for (u, w), d in zip(pairs, pi.lengths[idx].tolist(), strict=True):
                     yield u, w, d
             else:
                 for u, w in pairs:
                     yield u, w
-        for u, row in self._dyn.items():
-            for w, d in row.items():
+        for u, row in list(self._extra.items()):
+            for w, d in list(row.items()):
                 if u < w:  # both directions are held: each link once
                     yield (u, w, d) if data else (u, w)
+        held = np.flatnonzero(self._cap_flag.view & _HELD).tolist()
+        if held:
+            rows = self.memory.capsules[held].tolist()
+            for k, row in zip(held, rows, strict=True):
+                a, b = self._cap_a[k], self._cap_b[k]
+                u, w = (a, b) if a < b else (b, a)
+                yield (u, w, float(math_dist(*row[:4]))) if data else (u, w)
+        for s, c in enumerate(list(self._cut_id)):
+            for v in self._cut_linked(s):
+                yield (v, c, self._cut_length(s, v)) if data else (v, c)
 
     def raw_position(self, node: int) -> tuple[float, float]:
         """A live cut node's point as the memory computes it (other nodes: `position`)."""
-        cut = self._cuts.get(node)
-        return cut.raw if cut is not None else self.position(node)
+        s = self._cut_slot(node)
+        if s is not None:
+            return (self._cut_xy[4 * s + 2], self._cut_xy[4 * s + 3])
+        return self.position(node)
 
     def position(self, node: int) -> tuple[float, float]:
         """``(x, y)`` of a node of the graph (a vertex, a live cut node or a trail node).
 
         For a cut node, the planner's point (`cut_point`).
         """
-        if node in self._pos:
-            return self._pos[node]
         if 0 <= node < self._n:
-            x, y = self.terrain.vertices[node]
-            return (float(x), float(y))
+            t = self._tables()
+            return (t.vx[node], t.vy[node])
+        if node < 0 and node > self._next_trail:
+            ref = self._trail_ref[-1 - node]
+            row = self.memory.capsules[ref >> 1]
+            end = 2 * (ref & 1)
+            return (float(row[end]), float(row[end + 1]))
+        s = self._cut_slot(node)
+        if s is not None:
+            return (self._cut_xy[4 * s], self._cut_xy[4 * s + 1])
         raise KeyError(f"no node {node} in the link graph")
 
     def has_link(self, a: int, b: int) -> bool:
         """Whether a link exists (as of the last `update`)."""
-        if self._bits and 0 <= a < self._n and 0 <= b < self._n:
+        if a == b:
+            return False
+        n = self._n
+        if self._bits and 0 <= a < n and 0 <= b < n:
             p = self._pair(a, b)
             if p >= 0 and self._bits[p >> 3] & (1 << (p & 7)):
                 return True
-        row = self._dyn.get(a)
-        return row is not None and b in row
+        row = self._extra.get(a)
+        if row is not None and b in row:
+            return True
+        if a >= n or b >= n:
+            c, v = (a, b) if a >= n else (b, a)
+            if 0 <= v < n:
+                s = self._cut_slot(c)
+                if s is not None:
+                    q = self._entry(s, v)
+                    return q >= 0 and self._pool[q] == _LINKED
+            return False
+        if a < 0 or b < 0:
+            return len(self._caps_at(a, b, _HELD)) > 0
+        return False
 
     def links(self, node: int) -> dict[int, float]:
         """The nodes linked to ``node`` and the lengths (as of the last `update`)."""
         out: dict[int, float] = {}
-        if self._bits and 0 <= node < self._n:
-            nb, ln = self._vertex_row(node)
+        n = self._n
+        pi = self._pi
+        if self._bits and pi is not None and 0 <= node < n:
+            nb, ln = _set_pairs(
+                np.frombuffer(self._bits, np.uint8),
+                pi.indptr,
+                pi.indices,
+                pi.entry_pair,
+                pi.lengths,
+                node,
+            )
             out = dict(zip(nb.tolist(), ln.tolist(), strict=True))
-        row = self._dyn.get(node)
+        row = self._extra.get(node)
         if row:
             out.update(row)
+        if node < n:
+            ks = self._caps_at(node, _ANY, _HELD)
+            if len(ks):
+                rows = self.memory.capsules[ks].tolist()
+                for k, r in zip(ks.tolist(), rows, strict=True):
+                    a, b = self._cap_a[k], self._cap_b[k]
+                    out[b if a == node else a] = float(math_dist(*r[:4]))
+            if 0 <= node < n:
+                for s, c in enumerate(list(self._cut_id)):
+                    q = self._entry(s, node)
+                    if q >= 0 and self._pool[q] == _LINKED:
+                        out[c] = self._cut_length(s, node)
+        else:
+            s = self._cut_slot(node)
+            if s is not None:
+                for v in self._cut_linked(s):
+                    out[v] = self._cut_length(s, v)
         return out
 
     def _pair(self, a: int, b: int) -> int:
         """TPN pair index of two vertices (``-1``: not a pair)."""
-        vis = self._vis
-        assert vis is not None and self._tpn is not None
-        return int(_find_pair(vis.indptr, vis.indices, self._tpn.entry_pair, a, b))
-
-    def _vertex_row(self, v: int) -> tuple[np.ndarray, np.ndarray]:
-        vis = self._vis
-        assert vis is not None and self._tpn is not None
-        bits = np.frombuffer(self._bits, np.uint8)
-        return _set_pairs(bits, vis.indptr, vis.indices, self._tpn.entry_pair, self._tpn.lengths, v)
+        pi = self._pi
+        assert pi is not None
+        return int(_find_pair(pi.indptr, pi.indices, pi.entry_pair, a, b))
 
     @property
     def n_pending(self) -> int:
         """Candidates in state possible-2 (waiting for test (b))."""
-        return len(self._slot)
+        pi = self._pi
+        if pi is None or not self._seen:
+            return 0
+        return int(
+            _count_pending(
+                self._seen.view,
+                np.frombuffer(self._vflag, np.uint8),
+                np.frombuffer(self._bits, np.uint8),
+                self._failed_pairs(),
+                pi.indptr,
+                pi.indices,
+                pi.entry_pair,
+                self._cut_arrays(),
+            )
+        )
 
     def state(self, a: int, b: int) -> LinkState:
         """The state of the candidate link between two nodes (as of the last `update`)."""
@@ -687,21 +1500,161 @@ class LinkGraph:
         i, j = (a, b) if a < b else (b, a)
         if i < 0 or (i >= self._n and j >= self._n):
             return LinkState.IMPOSSIBLE  # trail nodes link only along spines; cut-cut never
-        if (i, j) in self._slot:
-            return LinkState.POSSIBLE_2
-        vis = self._vis
-        if vis is None:
+        if not self._n:
             return LinkState.IMPOSSIBLE
+        seen_i = bool(self._vflag[i] & _SEEN)
         if j < self._n:  # two vertex nodes
+            vis = self.terrain.visibility
             if not vis.visible(i, j) or (i, j) in self._failed:
                 return LinkState.IMPOSSIBLE
-            if i in self._vertices and j in self._vertices:
-                return LinkState.POSSIBLE_2  # both seen: only test (b) left (not asked yet)
+            if seen_i and self._vflag[j] & _SEEN:
+                return LinkState.POSSIBLE_2  # both seen: only test (b) left
             return LinkState.POSSIBLE_1
-        cut = self._cuts.get(j)
-        if cut is None or i not in cut.column or i in cut.failed:
+        s = self._cut_slot(j)
+        if s is None:
             return LinkState.IMPOSSIBLE
-        return LinkState.POSSIBLE_2 if i in self._vertices else LinkState.POSSIBLE_1
+        q = self._entry(s, i)
+        if q < 0 or self._pool[q] == _FAILED:
+            return LinkState.IMPOSSIBLE
+        return LinkState.POSSIBLE_2 if seen_i else LinkState.POSSIBLE_1
+
+    # ---- cut nodes, trail nodes and points
+
+    def _cut_slot(self, node: Any) -> int | None:
+        """Slot of a live cut node (its rank by id), or None."""
+        ids = self._cut_id
+        if not ids or not isinstance(node, int | np.integer):
+            return None
+        s = bisect.bisect_left(ids, node)
+        return s if s < len(ids) and ids[s] == node else None
+
+    def _entry(self, s: int, v: int) -> int:
+        """Pool index of vertex ``v`` in cut slot ``s``'s column (``-1``: not in it)."""
+        pi = self._pi
+        assert pi is not None
+        e = self._cut_edge[s]
+        lo, hi = int(pi.edge_indptr[e]), int(pi.edge_indptr[e + 1])
+        k = int(_in_sorted(pi.edge_vertices, lo, hi, v))
+        return -1 if k < 0 else self._cut_off[s] + k - lo
+
+    def _cut_linked(self, s: int) -> list[int]:
+        """The vertices linked to cut slot ``s`` through its column, in column order."""
+        pi = self._pi
+        assert pi is not None
+        e = self._cut_edge[s]
+        lo, hi = int(pi.edge_indptr[e]), int(pi.edge_indptr[e + 1])
+        off = self._cut_off[s]
+        states = self._pool[off : off + hi - lo]
+        if _LINKED not in states:
+            return []
+        col = pi.edge_vertices[lo:hi].tolist()
+        return [v for v, st in zip(col, states, strict=True) if st == _LINKED]
+
+    def _cut_length(self, s: int, v: int) -> float:
+        """Length of the link between cut slot ``s`` and vertex ``v`` (as the kernels have it)."""
+        t = self._tables()
+        return float(math_dist(t.vx[v], t.vy[v], self._cut_xy[4 * s], self._cut_xy[4 * s + 1]))
+
+    def _cut_arrays(self) -> tuple[np.ndarray, ...]:
+        """The live cut nodes for the kernels: ``(edge, xy, offset, pool)`` as numpy copies (a
+        few kilobytes; not views, since these buffers are resized, see `_Column`), and TPI's
+        ``(edge_indptr, edge_vertices, edge_box)``."""
+        pi = self._pi
+        pool = np.frombuffer(self._pool, np.uint8).copy() if self._pool else np.zeros(1, np.uint8)
+        if pi is None:
+            return (_NO_INT, np.zeros(0), _NO_INT, pool, _NO_INT, _NO_INT, np.zeros((0, 4)))
+        return (
+            np.array(self._cut_edge, dtype=np.int64),
+            np.array(self._cut_xy, dtype=np.float64),
+            np.array(self._cut_off, dtype=np.int64),
+            pool,
+            pi.edge_indptr,
+            pi.edge_vertices,
+            pi.edge_box,
+        )
+
+    def _tables(self) -> Any:
+        """The terrain's shared `ScalarTables` (vertex coordinates as lists)."""
+        got = self._scalar
+        if got is None:
+            got = self._scalar = scalar_tables(self.terrain)
+        return got
+
+    def _vertex_lookup(self, p: tuple[float, float]) -> int | None:
+        """The seen vertex at point ``p`` (the one registered last where several share it)."""
+        pi = self._pi
+        if pi is None:
+            return None
+        v = pi.at.get(p)
+        if v is None:
+            return None
+        if isinstance(v, int):
+            return v if self._vflag[v] & _SEEN else None
+        return self._dup_at.get(p)
+
+    def _trail_lookup(self, p: tuple[float, float], limit: int) -> int | None:
+        """The trail node at point ``p`` among the first ``limit`` capsules, or None."""
+        grid = self._grid
+        if grid is None or limit <= 0 or not self._trail_ref:
+            return None
+        t = _trail_at_point(
+            p[0],
+            p[1],
+            self.memory.capsules,
+            min(limit, len(self._cap_a)),
+            self._cap_a.data,
+            self._cap_b.data,
+            grid.args(),
+        )
+        return int(t) if t < 0 else None
+
+    def _caps_at(self, node: int, other: int, want: int) -> np.ndarray:
+        """Registered capsules with ``flag & want`` between ``node`` and ``other`` (`_ANY`)."""
+        grid = self._grid
+        if grid is None or not self._cap_a:
+            return _NO_INT
+        if not (self._next_trail < node < self._n):
+            return _NO_INT  # neither a trail node nor a vertex: no capsule ends there
+        pi = self._pi
+        return _caps_at(
+            node,
+            other,
+            want,
+            len(self._cap_a),
+            self.memory.capsules,
+            self._cap_a.data,
+            self._cap_b.data,
+            self._cap_flag.data,
+            self._trail_ref.data,
+            pi.vx if pi is not None else _NO_FLOAT,
+            pi.vy if pi is not None else _NO_FLOAT,
+            grid.args(),
+        )
+
+    @property
+    def _vertex_at(self) -> _PointView:
+        """``point -> seen vertex`` (``get``, ``in``), as the planner reads it."""
+        return _PointView(self._vertex_lookup, self._seen.tolist)
+
+    @property
+    def _trail_at(self) -> _PointView:
+        """``point -> trail node`` (``get``, ``in``), as the planner reads it."""
+        return _PointView(
+            lambda p: self._trail_lookup(p, len(self._cap_a)), lambda: self.trail_nodes
+        )
+
+    @property
+    def _cuts(self) -> _CutView:
+        """The live cut node ids (``in``), as the planner reads them."""
+        return _CutView(self)
+
+    def _failed_pairs(self) -> np.ndarray:
+        """The TPN pairs of the failed vertex pairs, sorted (kernel input)."""
+        if self._failed_ids is None:
+            n = self._n
+            ids = [self._pair(i, j) for i, j in self._failed if 0 <= i < n and 0 <= j < n]
+            self._failed_ids = np.array(sorted(p for p in ids if p >= 0), dtype=np.int64)
+        return self._failed_ids
 
     # ------------------------------------------------------------------ update
 
@@ -722,171 +1675,223 @@ class LinkGraph:
         clock = time.perf_counter()
         self._seen_key = seen_key
         self.stats["updates"] += 1
+        new_v = new_c = _NO_INT
         if self._n:
-            self._sync_vertices()
-            self._sync_cuts()
+            if self._pi is None:
+                self._pi = pair_index(self.terrain)
+                self._bits = bytearray((self._pi.n_pairs + 7) // 8)
+                self._full = bytearray(self._n)
+            live = mem.cut_node_ids()
+            new_v = self._sync_vertices(len(live))
+            new_c = self._sync_cuts(live)
             self._sync_full()
+        self._index_capsules(caps, oc)
         self._sync_trail(caps)
-        self._test_pending(caps, oc)
+        self._test_pending(caps, oc, new_v, new_c)
         self.stats["seconds"] += time.perf_counter() - clock
         return True
 
     # ---- nodes
 
-    def _sync_vertices(self) -> None:
-        vn = self.memory.vertex_nodes()
-        if len(vn) == len(self._vertices):
-            return
-        vis = self._vis
-        assert vis is not None
-        verts = self.terrain.vertices
-        for v in vn.tolist():
-            if v in self._vertices:
-                continue
-            self._vertices.add(v)
-            p = (float(verts[v, 0]), float(verts[v, 1]))
-            self._pos[v] = p
-            self._vertex_at[p] = v
-            trail = self._trail_at.get(p)
+    def _sync_vertices(self, n_live_cuts: int) -> np.ndarray:
+        """Register the new vertex nodes; returns them (ascending)."""
+        mem = self.memory
+        if mem.n_nodes - n_live_cuts == len(self._seen):
+            return _NO_INT
+        vn = mem.vertex_nodes()
+        flags = np.frombuffer(self._vflag, np.uint8)
+        new = vn[(flags[vn] & _SEEN) == 0]
+        del flags
+        pi = self._pi
+        assert pi is not None
+        t = self._tables()
+        for v in new.tolist():
+            self._vflag[v] |= _SEEN
+            self._seen.append(v)
+            p = (t.vx[v], t.vy[v])
+            if not isinstance(pi.at.get(p), int):
+                self._dup_at[p] = v
+            trail = self._trail_lookup(p, len(self._cap_a))
             if trail is not None:  # the explorer stood here before it saw the vertex
                 self._add_link(trail, v, 0.0)
-            for u in vis.neighbours(v).tolist():
-                if u in self._vertices:
-                    self._add_candidate(u, v)
-            for c, cut in self._cuts.items():
-                if v in cut.column:
-                    self._add_candidate(v, c)
+        return new
 
-    def _sync_cuts(self) -> None:
-        mem = self.memory
-        live = set(mem.cut_node_ids().tolist())
-        for c in [c for c in self._cuts if c not in live]:
+    def _sync_cuts(self, live: np.ndarray) -> np.ndarray:
+        """Drop the vanished cut nodes, register the new ones, look at chain links; returns the
+        new cut nodes' slots."""
+        ids = live.tolist()
+        if ids == self._cut_id.tolist():
+            return _NO_INT
+        have, want = set(self._cut_id), set(ids)
+        touched: set[int] = set()
+        for c in sorted(have - want):
+            touched.add(self._cut_edge[bisect.bisect_left(self._cut_id, c)])
             self._drop_cut(c)
-        vis = self._vis
-        assert vis is not None
-        for c in live:
-            cut = self._cuts.get(c)
+        new_ids = sorted(want - have)
+        mem = self.memory
+        pi = self._pi
+        assert pi is not None
+        recs = {}
+        for c in new_ids:
             rec = mem.cut_node(c)
-            if cut is None:
-                verts, states = vis.edge_column(rec.edge)
-                raw = (float(rec.position[0]), float(rec.position[1]))
-                p = cut_point(self.terrain, rec.edge, raw)
-                column = dict(zip(verts.tolist(), states.tolist(), strict=True))
-                cut = _Cut(rec.edge, p, raw, column)
-                self._cuts[c] = cut
-                self._pos[c] = p
-                self._of_cut[c] = set()
-                for v in cut.column:
-                    if v in self._vertices:
-                        self._add_candidate(v, c)
-            # Chain link: the other end of its stretch, when that end is a vertex node. The link
-            # of a surviving cut node may change (stretches joined); an old chain link stays
-            # valid (free along the edge, and the explored area only grows).
-            link = rec.link
-            if (
-                0 <= link < self._n
-                and link in self._vertices
-                and link not in cut.failed
-                and not self.has_link(c, link)
-            ):
-                self.stats["free_tests"] += 1
-                if self.terrain.is_free(cut.position, self._pos[link]):
-                    self._add_link(c, link, math.dist(cut.position, self._pos[link]))
-                else:  # only on terrains whose obstacles overlap (an edge inside another)
-                    cut.failed.add(link)
-                    self._free_slot((link, c))
+            recs[c] = rec
+            raw = (float(rec.position[0]), float(rec.position[1]))
+            p = cut_point(self.terrain, rec.edge, raw)
+            e = int(rec.edge)
+            size = int(pi.edge_indptr[e + 1] - pi.edge_indptr[e])
+            s = bisect.bisect_left(self._cut_id, c)  # ids only grow: normally the end
+            self._cut_id.insert(s, c)
+            self._cut_edge.insert(s, e)
+            self._cut_xy[4 * s : 4 * s] = array("d", (p[0], p[1], raw[0], raw[1]))
+            self._cut_off.insert(s, len(self._pool))
+            self._pool.extend(bytes(size))
+            touched.add(e)
+        if self._pool_dead > len(self._pool) // 2:
+            self._compact_pool()
+        # Chain links: new cut nodes, and those whose stretch's other end may have changed.
+        check = [c for c, e in zip(self._cut_id, self._cut_edge, strict=True) if e in touched]
+        n = self._n
+        for c in check:
+            rec = recs.get(c)
+            link = int(rec.link) if rec is not None else mem.links(c)[0]
+            if not (0 <= link < n and self._vflag[link] & _SEEN):
+                continue
+            s = self._cut_slot(c)
+            assert s is not None
+            q = self._entry(s, link)
+            failed = self._pool[q] == _FAILED if q >= 0 else link in self._cut_lost.get(c, ())
+            linked = (q >= 0 and self._pool[q] == _LINKED) or link in self._extra.get(c, ())
+            if failed or linked:
+                continue
+            self.stats["free_tests"] += 1
+            here = (self._cut_xy[4 * s], self._cut_xy[4 * s + 1])
+            there = self.position(link)
+            if self.terrain.is_free(here, there):
+                self._add_link(c, link, math.dist(here, there), slot=s, entry=q, fresh=True)
+            elif q >= 0:  # only on terrains whose obstacles overlap (an edge inside another)
+                self._pool[q] = _FAILED
+            else:
+                self._cut_lost.setdefault(c, set()).add(link)
+        return np.array([self._cut_slot(c) for c in new_ids], dtype=np.int64)
+
+    def _compact_pool(self) -> None:
+        """Drop the column bytes of vanished cut nodes."""
+        pi = self._pi
+        assert pi is not None
+        pool = bytearray()
+        for s in range(len(self._cut_id)):
+            e = self._cut_edge[s]
+            size = int(pi.edge_indptr[e + 1] - pi.edge_indptr[e])
+            off = self._cut_off[s]
+            self._cut_off[s] = len(pool)
+            pool += self._pool[off : off + size]
+        self._pool = pool
+        self._pool_dead = 0
 
     def _sync_full(self) -> None:
         fe = self.memory.fully_explored_edges()
-        if len(fe) == len(self._full):
+        if len(fe) == self._n_full:
             return
+        new = fe[np.frombuffer(self._full, np.uint8)[fe] == 0]
         edges = self.terrain.edges
-        for e in fe.tolist():
-            if e in self._full:
-                continue
+        for e in new.tolist():
             a, b = int(edges[e, 0]), int(edges[e, 1])
-            if a not in self._vertices or b not in self._vertices:
+            if not (self._vflag[a] & _SEEN and self._vflag[b] & _SEEN):
                 continue  # picked up once both vertex nodes are registered
-            self._full.add(e)
+            self._full[e] = 1
+            self._n_full += 1
             self.stats["free_tests"] += 1
-            if self.terrain.is_free(self._pos[a], self._pos[b]):
-                self._add_link(a, b, math.dist(self._pos[a], self._pos[b]))
+            pa, pb = self.position(a), self.position(b)
+            if self.terrain.is_free(pa, pb):
+                self._add_link(a, b, math.dist(pa, pb))
             else:  # only on terrains whose obstacles overlap (an edge inside another)
                 self._failed.add((min(a, b), max(a, b)))
-                self._free_slot((min(a, b), max(a, b)))
+                self._failed_ids = None
 
     def _drop_cut(self, c: int) -> None:
-        for key in self._of_cut.pop(c, set()):
-            self._free_slot(key)
-        if c in self._dyn:
-            self._dyn_version += 1
-        for w in self._dyn.pop(c, {}):
-            row = self._dyn[w]
+        """A cut node vanished: its links go, and its record."""
+        s = self._cut_slot(c)
+        if s is None:
+            return
+        pi = self._pi
+        assert pi is not None
+        e = self._cut_edge[s]
+        size = int(pi.edge_indptr[e + 1] - pi.edge_indptr[e])
+        off = self._cut_off[s]
+        self._n_links -= self._pool[off : off + size].count(_LINKED)
+        for w in self._extra.pop(c, {}):
+            row = self._extra[w]
             del row[c]
             if not row:
-                del self._dyn[w]
+                del self._extra[w]
             self._n_links -= 1
-        self._cuts.pop(c, None)
-        self._pos.pop(c, None)
+        del self._cut_id[s]
+        del self._cut_edge[s]
+        del self._cut_xy[4 * s : 4 * s + 4]
+        del self._cut_off[s]
+        self._pool_dead += size
+        self._cut_lost.pop(c, None)
 
-    def _trail_node(self, p: tuple[float, float]) -> int:
-        v = self._vertex_at.get(p)
-        if v is not None:
-            return v
-        t = self._trail_at.get(p)
-        if t is None:
-            t = self._next_trail
-            self._next_trail -= 1
-            self._trail_at[p] = t
-            self._pos[t] = p
-        return t
-
-    def _index_capsules(self, caps: np.ndarray) -> _CapsuleIndex | None:
-        """The capsule index, brought up to date (None while there are no closed capsules)."""
-        if len(caps) == 0:
-            return None
-        if self._index is None:
+    def _index_capsules(self, caps: np.ndarray, oc: np.ndarray | None) -> _CapsuleGrid | None:
+        """The capsule grid, brought up to date (None while there is no capsule at all)."""
+        if self._grid is None:
+            if len(caps) == 0 and oc is None:
+                return None
             t = self.terrain
-            self._index = _CapsuleIndex(float(t.width), float(t.height), float(caps[0, 4]))
-        if self._index.n < len(caps):
-            self._index.add(caps[self._index.n :])
-        return self._index
-
-    def _pairs(
-        self, seg: np.ndarray, caps: np.ndarray, first: int, oc: np.ndarray | None
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Capsules each segment may meet: closed ones from ``first`` on (index or boxes), and
-        the open capsule (as the last row of the returned capsule array)."""
-        rows_l, cols_l = [], []
-        if len(caps) - first > _INDEX_FROM:
-            index = self._index_capsules(caps)
-            assert index is not None
-            si, ci = index.pairs(seg, first)
-        else:
-            si, ci = _box_pairs(seg, caps[first:])
-            ci = ci + first
-        rows_l.append(si)
-        cols_l.append(ci)
-        allcaps = caps
-        if oc is not None:
-            allcaps = np.concatenate([caps, oc.reshape(1, 5)])
-            so, _ = _box_pairs(seg, oc.reshape(1, 5))
-            rows_l.append(so)
-            cols_l.append(np.full(len(so), len(caps), dtype=np.int64))
-        return np.concatenate(rows_l), np.concatenate(cols_l), allcaps
+            r = float(caps[0, 4]) if len(caps) else float(oc[4])  # type: ignore[index]
+            self._grid = _CapsuleGrid(float(t.width), float(t.height), r)
+        self._grid.add(caps)
+        return self._grid
 
     def _sync_trail(self, caps: np.ndarray) -> None:
-        if self._trail_caps >= len(caps):
+        k0 = len(self._cap_a)
+        if k0 >= len(caps):
             return
-        for row in caps[self._trail_caps :].tolist():
+        prev = caps[k0 - 1, 2:4].tolist() if k0 else None
+        for k, row in enumerate(caps[k0:].tolist(), start=k0):
             a, b = (row[0], row[1]), (row[2], row[3])
-            ia, ib = self._trail_node(a), self._trail_node(b)
-            if ia == ib or self.has_link(ia, ib):
+            # A walk's capsule starts where the one before ended: the same node (unless a vertex
+            # seen since stands there, which takes precedence).
+            if prev is not None and a == (prev[0], prev[1]) and self._cap_b[k - 1] < 0:
+                ia = self._vertex_lookup(a)
+                if ia is None:
+                    ia = self._cap_b[k - 1]
+                fresh_a = False
+            else:
+                ia, fresh_a = self._trail_node(caps, a, k, 0)
+            if b == a:
+                ib, fresh_b = ia, False
+            else:
+                ib, fresh_b = self._trail_node(caps, b, k, 1)
+            prev = row[2:4]
+            self._cap_a.append(ia)
+            self._cap_b.append(ib)
+            self._cap_flag.append(0)
+            # A new trail node has no links yet; otherwise look (the walk may go back and forth).
+            if ia == ib or (not (fresh_a or fresh_b) and self.has_link(ia, ib)):
                 continue
             # Walked, so free up to rounding: checked when a path uses it (`verify_path`).
-            self._add_link(ia, ib, math.dist(a, b))
-            self._unverified.add((ia, ib) if ia < ib else (ib, ia))
-        self._trail_caps = len(caps)
+            self._add_link(ia, ib, math.dist(a, b), capsule=k, fresh=True)
+
+    def _trail_node(
+        self, caps: np.ndarray, p: tuple[float, float], k: int, end: int
+    ) -> tuple[int, bool]:
+        """The node at spine end ``end`` of capsule ``k``, and whether it is a new trail node."""
+        v = self._vertex_lookup(p)
+        if v is not None:
+            return v, False
+        grid = self._grid
+        if self._trail_ref and k > 0 and grid is not None:
+            t = int(
+                _trail_at_point(
+                    p[0], p[1], caps, k, self._cap_a.data, self._cap_b.data, grid.args()
+                )
+            )
+            if t < 0:
+                return t, False
+        t = self._next_trail
+        self._trail_ref.append(2 * k + end)
+        return t, True
 
     def verify_path(self, nodes: list[Any]) -> bool:
         """Check the trail links a path uses (test (a), once each); drop those that fail.
@@ -895,197 +1900,204 @@ class LinkGraph:
             Whether every link of the path is verified (False: some were dropped; plan again).
         """
         ok = True
+        n = self._n
         for u, w in itertools.pairwise(nodes):
-            key = (u, w) if u < w else (w, u)
-            if key not in self._unverified:
+            if not (u < 0 or w < 0 or (u < n and w < n)):
+                continue  # cut-node links are checked when made
+            ks = self._caps_at(u, w, _UNVERIFIED)
+            if not len(ks):
                 continue
-            self._unverified.discard(key)
+            for k in ks.tolist():
+                self._cap_flag[k] = self._cap_flag[k] & ~_UNVERIFIED
             self.stats["free_tests"] += 1
-            if not self.terrain.is_free(self._pos[u], self._pos[w]):
+            if not self.terrain.is_free(self.position(u), self.position(w)):
                 self.drop_link(u, w)
                 ok = False
         return ok
 
     def verify_all(self) -> None:
         """Check every trail link not checked yet."""
-        for u, w in list(self._unverified):
+        ks = np.flatnonzero(self._cap_flag.view & _UNVERIFIED)
+        todo = list(zip(self._cap_a.view[ks].tolist(), self._cap_b.view[ks].tolist(), strict=True))
+        for u, w in dict.fromkeys(todo):
             self.verify_path([u, w])
 
     @property
     def trail_nodes(self) -> list[int]:
         """The trail node ids (spine ends that are not vertex nodes)."""
-        return list(self._trail_at.values())
+        return list(range(-1, self._next_trail, -1))
 
-    # ---- candidates
+    # ---- links
 
     def drop_link(self, a: int, b: int) -> None:
         """Remove a link that proved not walkable (never re-added)."""
         self._remove_link(a, b)
         i, j = (a, b) if a < b else (b, a)
-        if j >= self._n and j in self._cuts:
-            self._cuts[j].failed.add(i)
+        s = self._cut_slot(j) if j >= self._n else None
+        if s is not None:
+            q = self._entry(s, i) if 0 <= i < self._n else -1
+            if q >= 0:
+                self._pool[q] = _FAILED
+            else:
+                self._cut_lost.setdefault(j, set()).add(i)
         else:
             self._failed.add((i, j))
-        self._free_slot((i, j))
+            self._failed_ids = None
 
-    def _add_link(self, a: int, b: int, length: float) -> None:
-        key = (a, b) if a < b else (b, a)
-        if key in self._slot:
-            self._free_slot(key)
-        if self.has_link(a, b):
-            return  # the first length stays (as networkx's add-if-absent did)
+    def _add_link(
+        self,
+        a: int,
+        b: int,
+        length: float,
+        capsule: int | None = None,
+        *,
+        pair: int = -1,
+        slot: int = -1,
+        entry: int = -1,
+        fresh: bool = False,
+    ) -> None:
+        """Add a link unless it exists (the first length stays, as networkx's add-if-absent).
+
+        Stored where its kind goes (module docstring); a length other than the implied one (not
+        expected) goes to the dict. ``capsule``: the capsule whose spine this trail link is.
+        Hints from callers that know them: ``pair``, the TPN pair of two vertices; ``slot`` and
+        ``entry``, the cut slot and column entry of a cut-node pair; ``fresh``, the caller
+        checked that it is no link yet.
+        """
+        if not fresh and self.has_link(a, b):
+            return
         length = float(length)
         self.stats["links"] += 1
         self._n_links += 1
         n = self._n
         for u in (a, b):
-            if 0 <= u < n:
-                self._in_graph[u] = 1
-        if 0 <= a < n and 0 <= b < n:
-            if self._tpn is None:
-                self._tpn = _tpn_index(self.terrain)
-            p = self._pair(a, b)
-            # A TPN pair whose length is the shared one is a bit; anything else (not expected:
-            # every vertex-vertex link is a TPN pair of that length) goes to the dicts.
-            if p >= 0 and length == float(self._tpn.lengths[p]):
-                if not self._bits:
-                    self._bits = bytearray((len(self._tpn.lengths) + 7) // 8)
+            if 0 <= u < n and not self._vflag[u] & _IN_GRAPH:
+                self._vflag[u] |= _IN_GRAPH
+                self._n_in_graph += 1
+        if capsule is not None:
+            row = self.memory.capsules[capsule].tolist()
+            if (a < 0 or b < 0) and _implied(length, math.dist(row[0:2], row[2:4])):
+                self._cap_flag[capsule] = self._cap_flag[capsule] | _HELD | _UNVERIFIED
+                return
+            self._cap_flag[capsule] = self._cap_flag[capsule] | _MADE | _UNVERIFIED
+        pi = self._pi
+        if pi is not None and 0 <= a < n and 0 <= b < n:
+            p = pair if pair >= 0 else self._pair(a, b)
+            if p >= 0 and length == float(pi.lengths[p]):
                 self._bits[p >> 3] |= 1 << (p & 7)
                 return
-        self._dyn.setdefault(a, {})[b] = length
-        self._dyn.setdefault(b, {})[a] = length
-        self._dyn_version += 1
+        if capsule is None and (a >= n or b >= n):
+            c, v = (a, b) if a >= n else (b, a)
+            s = slot if slot >= 0 else self._cut_slot(c)
+            if s is not None and 0 <= v < n:
+                q = entry if entry >= 0 else self._entry(s, v)
+                t = self._tables()
+                cx, cy = self._cut_xy[4 * s], self._cut_xy[4 * s + 1]
+                if q >= 0 and _implied(length, math.dist((t.vx[v], t.vy[v]), (cx, cy))):
+                    self._pool[q] = _LINKED
+                    return
+        self._extra.setdefault(a, {})[b] = length
+        self._extra.setdefault(b, {})[a] = length
 
     def _remove_link(self, a: int, b: int) -> None:
         """Remove a link if it exists (its end nodes stay nodes, as in networkx)."""
-        if self._bits and 0 <= a < self._n and 0 <= b < self._n:
+        n = self._n
+        if self._bits and 0 <= a < n and 0 <= b < n:
             p = self._pair(a, b)
             if p >= 0 and self._bits[p >> 3] & (1 << (p & 7)):
                 self._bits[p >> 3] &= ~(1 << (p & 7)) & 0xFF
                 self._n_links -= 1
                 return
-        row = self._dyn.get(a)
-        if row is None or b not in row:
+        row = self._extra.get(a)
+        if row is not None and b in row:
+            for u, w in ((a, b), (b, a)):
+                r = self._extra[u]
+                del r[w]
+                if not r:
+                    del self._extra[u]
+            self._n_links -= 1
             return
-        for u, w in ((a, b), (b, a)):
-            r = self._dyn[u]
-            del r[w]
-            if not r:
-                del self._dyn[u]
-        self._dyn_version += 1
-        self._n_links -= 1
+        if a >= n or b >= n:
+            c, v = (a, b) if a >= n else (b, a)
+            s = self._cut_slot(c)
+            if s is not None and 0 <= v < n:
+                q = self._entry(s, v)
+                if q >= 0 and self._pool[q] == _LINKED:
+                    self._pool[q] = _PENDING
+                    self._n_links -= 1
+            return
+        if a < 0 or b < 0:
+            for k in self._caps_at(a, b, _HELD).tolist():
+                self._cap_flag[k] = self._cap_flag[k] & ~_HELD
+                self._n_links -= 1
 
-    def _add_candidate(self, i: int, j: int) -> None:
-        key = (i, j) if i < j else (j, i)
-        if key in self._slot or key in self._failed or self.has_link(*key):
-            return
-        if key[1] >= self._n and key[0] in self._cuts[key[1]].failed:
-            return
-        if self._free_slots:
-            s = self._free_slots.pop()
-        else:
-            s = len(self._keys)
-            if s >= len(self._tested):
-                cap = 2 * len(self._tested)
-                seg = np.zeros((cap, 4))
-                seg[: len(self._seg)] = self._seg
-                tested = np.full(cap, -1, dtype=np.int64)
-                tested[: len(self._tested)] = self._tested
-                self._seg, self._tested = seg, tested
-            self._keys.append(None)
-            self._cov.append(())
-        pi, pj = self._pos[key[0]], self._pos[key[1]]
-        self._seg[s] = (pi[0], pi[1], pj[0], pj[1])
-        self._tested[s] = 0
-        self._keys[s] = key
-        self._cov[s] = ()
-        self._slot[key] = s
-        if key[1] >= self._n:
-            self._of_cut[key[1]].add(key)
+    # ---- test (b)
 
-    def _free_slot(self, key: tuple[int, int]) -> None:
-        s = self._slot.pop(key, None)
-        if s is None:
-            return
-        self._keys[s] = None
-        self._cov[s] = ()
-        self._tested[s] = -1
-        self._free_slots.append(s)
-        if key[1] >= self._n:
-            of = self._of_cut.get(key[1])
-            if of is not None:
-                of.discard(key)
-
-    def _test_pending(self, caps: np.ndarray, oc: np.ndarray | None) -> None:
-        """Test (b) of the pending candidates against the capsules they have not met yet."""
-        if not self._slot:
-            return
-        slots = np.fromiter(self._slot.values(), dtype=np.int64, count=len(self._slot))
-        tested = self._tested[slots]
-        done: list[int] = []
+    def _test_pending(
+        self, caps: np.ndarray, oc: np.ndarray | None, new_v: np.ndarray, new_c: np.ndarray
+    ) -> None:
+        """Test (b) of the candidates that became pending or meet a new capsule."""
         n_caps = len(caps)
-        for t0 in np.unique(tested).tolist():
-            rows = slots[tested == t0]
-            if t0 < n_caps:
-                done.extend(self._cover_rows(rows, caps, t0, None, store=True))
-        self._tested[slots] = n_caps
-        if oc is not None:
-            rest = np.array([s for s in slots.tolist() if self._keys[s] is not None], np.int64)
-            # The open capsule grows: its stretches are not stored (tested again next time).
-            done.extend(self._cover_rows(rest, caps, n_caps, oc, store=False))
-        if done:
-            self._promote(sorted(set(done)))
+        grid = self._grid
+        pi = self._pi
+        if pi is None or grid is None or not self._seen:
+            self._tested_caps = n_caps
+            return
+        if not len(new_v) and not len(new_c) and self._tested_caps >= n_caps and oc is None:
+            return
+        vv, cq, cs, cu, tested, n_pairs = _find_covered(
+            caps,
+            n_caps,
+            _NO_CAPSULE if oc is None else oc,
+            oc is not None,
+            min(self._tested_caps, n_caps),
+            grid.args(),
+            _cap_stamp(n_caps),
+            pi.kernel_args(),
+            np.frombuffer(self._vflag, np.uint8),
+            np.frombuffer(self._bits, np.uint8),
+            self._failed_pairs(),
+            new_v,
+            self._cut_arrays(),
+            new_c,
+            _SCRATCH["gen"],
+            TOL,
+        )
+        self._tested_caps = n_caps
+        self.stats["candidates_tested"] += int(tested)
+        self.stats["capsule_pairs"] += int(n_pairs)
+        if len(vv) or len(cq):
+            self._promote(vv, cq, cs, cu)
 
-    def _cover_rows(
-        self,
-        rows: np.ndarray,
-        caps: np.ndarray,
-        first: int,
-        oc: np.ndarray | None,
-        *,
-        store: bool,
-    ) -> list[int]:
-        """Cover candidate slots ``rows`` with the capsules from ``first`` on (and ``oc``);
-        returns the slots now wholly covered."""
-        if rows.size == 0:
-            return []
-        seg = self._seg[rows]
-        self.stats["candidates_tested"] += len(rows)
-        si, ci, allcaps = self._pairs(seg, caps, first, oc)
-        self.stats["capsule_pairs"] += len(si)
-        if si.size == 0:
-            return []
-        prior = [self._cov[s] for s in rows.tolist()]
-        covered, stretches = coverage_of_segments(seg, allcaps, prior, (si, ci))
-        out = []
-        for k in np.unique(si).tolist():
-            s = int(rows[k])
-            if covered[k]:
-                out.append(s)
-            elif store:
-                self._cov[s] = stretches[k]
-        return out
-
-    def _promote(self, slots: list[int]) -> None:
+    def _promote(self, vv: np.ndarray, cq: np.ndarray, cs: np.ndarray, cu: np.ndarray) -> None:
         """Covered candidates become links; cut-node pairs first pass test (a)."""
-        keys = [self._keys[s] for s in slots]
-        cut_keys = [k for k in keys if k is not None and k[1] >= self._n]
-        free: dict[tuple[int, int], bool] = {}
-        if cut_keys:
-            a = np.array([self._pos[k[0]] for k in cut_keys])
-            b = np.array([self._pos[k[1]] for k in cut_keys])
-            self.stats["free_tests"] += len(cut_keys)
-            ok = self.terrain.segments_free(a, b) if len(cut_keys) > 1 else None
-            for n_, k in enumerate(cut_keys):
-                free[k] = bool(ok[n_]) if ok is not None else self.terrain.is_free(a[0], b[0])
-        for k in keys:
-            if k is None:
-                continue
-            if k[1] >= self._n and not free[k]:
-                self._cuts[k[1]].failed.add(k[0])
-                self._free_slot(k)
-                continue
-            self._add_link(k[0], k[1], math.dist(self._pos[k[0]], self._pos[k[1]]))
+        pi = self._pi
+        assert pi is not None
+        bits = self._bits
+        for p, (i, j), d in zip(
+            *(x.tolist() for x in (vv, pi.pairs[vv], pi.lengths[vv])), strict=True
+        ):
+            if not bits[p >> 3] & (1 << (p & 7)):
+                self._add_link(i, j, d, pair=p, fresh=j not in self._extra.get(i, ()))
+        if not len(cq):
+            return
+        order = np.argsort(cq, kind="stable")
+        cq, cs, cu = cq[order].tolist(), cs[order].tolist(), cu[order].tolist()
+        ids, xy, t = self._cut_id, self._cut_xy, self._tables()
+        a = [(t.vx[u], t.vy[u]) for u in cu]
+        b = [(xy[4 * s], xy[4 * s + 1]) for s in cs]
+        self.stats["free_tests"] += len(cq)
+        if len(cq) > 1:
+            ok = self.terrain.segments_free(np.array(a), np.array(b)).tolist()
+        else:
+            ok = [self.terrain.is_free(a[0], b[0])]
+        for q, s, u, f, pa, pb in zip(cq, cs, cu, ok, a, b, strict=True):
+            if f:
+                c = ids[s]
+                fresh = c not in self._extra.get(u, ())  # the entry was pending: no column link
+                self._add_link(u, c, math.dist(pa, pb), slot=s, entry=q, fresh=fresh)
+            else:
+                self._pool[q] = _FAILED
 
     # ------------------------------------------------------------------ temporary end nodes
 
@@ -1114,71 +2126,91 @@ class LinkGraph:
         """
         p = (float(point[0]), float(point[1]))
         out: dict[int, float] = dict(extra or {})
-        verts = [v for v in self._vertices]
-        cand: list[int] = []
-        if verts:
-            va = np.array(verts, dtype=np.int64)
-            vp = self.terrain.vertices[va]
-            d = np.array(p) - vp
-            moved = (d[:, 0] != 0.0) | (d[:, 1] != 0.0)
-            ok = ~enters_interior(self.terrain, va, d) | ~moved
-            cand.extend(va[ok].tolist())
-        cand.extend(self._cuts)
-        if near > 0.0:
-            for t, q in ((t, self._pos[t]) for t in self._trail_at.values()):
-                if math.dist(p, q) <= near:
-                    cand.append(t)
-        cand = [c for c in cand if c not in out]
-        if not cand:
-            return out
-        seg = np.array([(p[0], p[1], *self._pos[c]) for c in cand])
         mem = self.memory
-        si, ci, allcaps = self._pairs(seg, mem.capsules, 0, mem.open_capsule)
-        covered, _ = coverage_of_segments(seg, allcaps, None, (si, ci))
-        idx = np.flatnonzero(covered)
-        if idx.size == 0:
+        caps = mem.capsules
+        oc = mem.open_capsule
+        grid = self._index_capsules(caps, oc)
+        if grid is None:
             return out
-        a = np.broadcast_to(np.array(p), (idx.size, 2))
-        b = seg[idx, 2:4]
-        self.stats["free_tests"] += idx.size
-        free = self.terrain.segments_free(a, b)
-        for k, f in zip(idx.tolist(), free.tolist(), strict=True):
+        pi = self._pi
+        n_caps = len(caps)
+        ids, xs, ys = _end_candidates(
+            p[0],
+            p[1],
+            float(near),
+            self._seen.view,
+            pi.vx if pi is not None else _NO_FLOAT,
+            pi.vy if pi is not None else _NO_FLOAT,
+            pi.vprev if pi is not None else _NO_INT,
+            pi.vnext if pi is not None else _NO_INT,
+            np.array(self._cut_id, dtype=np.int64),
+            np.array(self._cut_xy, dtype=np.float64),
+            caps,
+            n_caps,
+            _NO_CAPSULE if oc is None else oc,
+            oc is not None,
+            grid.args(),
+            len(self._cap_a),
+            self._cap_a.data,
+            self._cap_b.data,
+            self._trail_ref.view,
+            np.array(sorted(k for k in out if isinstance(k, int)), dtype=np.int64),
+            _cap_stamp(n_caps),
+            _SCRATCH["gen"],
+            TOL,
+        )
+        if not len(ids):
+            return out
+        self.stats["free_tests"] += len(ids)
+        ends = np.column_stack((xs, ys))
+        free = self.terrain.segments_free(np.broadcast_to(np.array(p), ends.shape), ends)
+        for c, x, y, f in zip(ids.tolist(), xs.tolist(), ys.tolist(), free.tolist(), strict=True):
             if f:
-                c = cand[k]
-                out[c] = math.dist(p, self._pos[c])
+                out[c] = math.dist(p, (x, y))
         return out
 
     # ------------------------------------------------------------------ shortest paths
 
-    def _dyn_arrays(self) -> tuple[dict[Any, int], np.ndarray, np.ndarray, np.ndarray]:
-        """The dict links as a CSR over compact ids (vertices, then the dicts' other nodes in
-        the dicts' order), rebuilt only when the dicts changed since the last call."""
-        got = self._dyn_csr
-        if got is not None and got[0] == self._dyn_version:
-            return got[1], got[2], got[3], got[4]
-        n = self._n
-        extra: dict[Any, int] = {}
-        for u in self._dyn:
-            if not 0 <= u < n:
-                extra[u] = n + len(extra)
-        src: list[int] = []
-        dst: list[int] = []
-        wts: list[float] = []
-        for u, row in self._dyn.items():
-            iu = u if 0 <= u < n else extra[u]
+    def _other_links(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The links that are not vertex bits, as a CSR over compact ids (`_other_csr`)."""
+        n, n_trail = self._n, len(self._trail_ref)
+        ex_src: list[int] = []
+        ex_dst: list[int] = []
+        ex_w: list[float] = []
+        for u, row in self._extra.items():
             for w, d in row.items():
-                src.append(iu)
-                dst.append(w if 0 <= w < n else extra[w])
-                wts.append(d)
-        total = n + len(extra)
-        src_a = np.array(src, dtype=np.int64)
-        order = np.argsort(src_a, kind="stable")
-        counts = np.zeros(total + 1, dtype=np.int64)
-        np.cumsum(np.bincount(src_a, minlength=total), out=counts[1:])
-        nbr = np.array(dst, dtype=np.int64)[order]
-        w_a = np.array(wts, dtype=np.float64)[order]
-        self._dyn_csr = (self._dyn_version, extra, counts, nbr, w_a)
-        return extra, counts, nbr, w_a
+                ex_src.append(self._compact(u))
+                ex_dst.append(self._compact(w))
+                ex_w.append(d)
+        pi = self._pi
+        return _other_csr(
+            n,
+            n_trail,
+            self.memory.capsules,
+            len(self._cap_a),
+            self._cap_a.data,
+            self._cap_b.data,
+            self._cap_flag.data,
+            self._cut_arrays(),
+            pi.vx if pi is not None else np.zeros(0),
+            pi.vy if pi is not None else np.zeros(0),
+            np.array(ex_src, dtype=np.int64),
+            np.array(ex_dst, dtype=np.int64),
+            np.array(ex_w, dtype=np.float64),
+        )
+
+    def _compact(self, u: Any) -> int:
+        """Compact id of a node of the graph (see `_other_csr`); -1 for others."""
+        if isinstance(u, int | np.integer):
+            u = int(u)
+            if 0 <= u < self._n:
+                return u
+            if self._next_trail < u < 0:
+                return self._n - 1 - u
+            s = self._cut_slot(u)
+            if s is not None:
+                return self._n + len(self._trail_ref) + s
+        return -1
 
     def shortest_through(
         self,
@@ -1192,9 +2224,9 @@ class LinkGraph:
         temporary nodes added (`START` linked to ``start_links``, `GOAL` to those of
         ``goal_links`` that are nodes, ``direct`` a start-goal link), step for step, so it
         returns the same length; among equally short paths it may pick another (the order in
-        which a node's links are looked at differs). It runs over the link bits and the dicts
-        (`_bidirectional`); nothing is added to the graph, except that, as with networkx, a
-        start link's end that was not a node becomes one.
+        which a node's links are looked at differs). It runs over the link bits and a CSR of the
+        other links made for the call (`_bidirectional`); nothing is added to the graph, except
+        that, as with networkx, a start link's end that was not a node becomes one.
 
         Returns:
             ``(length, nodes)`` with ``nodes`` from `START` to `GOAL`, or ``(inf, [])``.
@@ -1202,41 +2234,39 @@ class LinkGraph:
         if not (start_links or direct is not None) or not (goal_links or direct is not None):
             return math.inf, []
         n = self._n
-        # Compact ids: vertices are themselves; the dicts' other nodes follow (their CSR form is
-        # kept until the dicts change), then the temporary ends' other nodes, START and GOAL.
-        dyn_extra, dyn_counts, dyn_nbr, dyn_w = self._dyn_arrays()
-        extra = dict(dyn_extra)
-        for u in start_links:
-            if not (isinstance(u, int | np.integer) and 0 <= u < n) and u not in extra:
-                extra[u] = n + len(extra)
         for u in start_links:  # networkx's add_edge made them nodes, for good
             if not self.has_node(u):
                 if isinstance(u, int | np.integer) and 0 <= u < n:
-                    self._in_graph[int(u)] = 1
+                    self._vflag[int(u)] |= _IN_GRAPH
+                    self._n_in_graph += 1
                 else:
                     self._ghosts.add(u)
         goal = [(u, w) for u, w in goal_links.items() if self.has_node(u)]
-        for u, _ in goal:
-            if not (isinstance(u, int | np.integer) and 0 <= u < n) and u not in extra:
-                extra[u] = n + len(extra)
+        dyn_counts, dyn_nbr, dyn_w = self._other_links()
+        base = len(dyn_counts) - 1
+        extra: dict[Any, int] = {}
+        for u in [*start_links, *(u for u, _ in goal)]:
+            if self._compact(u) < 0 and u not in extra:
+                extra[u] = base + len(extra)
         k = len(extra)
-        s_idx, g_idx = n + k, n + k + 1
-        total = n + k + 2
+        s_idx, g_idx = base + k, base + k + 1
+        total = base + k + 2
 
         def ix(u: Any) -> int:
-            return int(u) if isinstance(u, int | np.integer) and 0 <= u < n else extra[u]
+            c = self._compact(u)
+            return c if c >= 0 else extra[u]
 
         counts = np.empty(total + 1, dtype=np.int64)
         counts[: len(dyn_counts)] = dyn_counts
-        counts[len(dyn_counts) :] = dyn_counts[-1]  # the temporary nodes have no dict links
+        counts[len(dyn_counts) :] = dyn_counts[-1]  # the other nodes have no such links
         s_nodes = np.array([ix(u) for u in start_links], dtype=np.int64)
         s_w = np.array([float(w) for w in start_links.values()], dtype=np.float64)
         g_nodes = np.array([ix(u) for u, _ in goal], dtype=np.int64)
         g_w = np.array([float(w) for _, w in goal], dtype=np.float64)
-        vis = self._vis
-        if self._bits and self._tpn is not None and vis is not None:
-            indptr, indices = vis.indptr, vis.indices
-            entry_pair, lengths = self._tpn.entry_pair, self._tpn.lengths
+        pi = self._pi
+        if self._bits and pi is not None:
+            indptr, indices = pi.indptr, pi.indices
+            entry_pair, lengths = pi.entry_pair, pi.lengths
             bits = np.frombuffer(self._bits, np.uint8)
         else:
             indptr, indices = np.zeros(n + 1, np.int64), np.zeros(0, np.int32)
@@ -1264,7 +2294,19 @@ class LinkGraph:
             return math.inf, []
         back = {i: u for u, i in extra.items()}
         back[s_idx], back[g_idx] = START, GOAL
-        return float(length), [u if u < n else back[u] for u in path.tolist()]
+        n_trail = len(self._trail_ref)
+        ids = list(self._cut_id)
+
+        def node(i: int) -> Any:
+            if i < n:
+                return i
+            if i < n + n_trail:
+                return n - 1 - i
+            if i < base:
+                return ids[i - n - n_trail]
+            return back[i]
+
+        return float(length), [node(i) for i in path.tolist()]
 
     # ------------------------------------------------------------------ sizes
 
@@ -1272,7 +2314,7 @@ class LinkGraph:
         """Bytes held, counted: every container and array this graph owns, deeply (the memory,
         the terrain and its shared tables excluded). Walks the objects: for reports, not loops.
         """
-        shared = {id(self.memory), id(self.terrain), id(self._vis), id(self._tpn)}
+        shared = {id(self.memory), id(self.terrain), id(self._pi), id(self._scalar)}
         roots = [v for k, v in vars(self).items() if id(v) not in shared]
         return _deep_size(roots, shared) + sys.getsizeof(self)
 
@@ -1290,8 +2332,10 @@ def _deep_size(roots: list[Any], skip: set[int]) -> int:
         seen.add(id(obj))
         total += sys.getsizeof(obj)
         if isinstance(obj, np.ndarray):
-            if obj.base is not None:
+            if isinstance(obj.base, np.ndarray):
                 stack.append(obj.base)
+            elif obj.base is not None:  # a buffer numpy does not count (numba's, bytes, ...)
+                total += obj.nbytes
         elif isinstance(obj, dict):
             stack.extend(obj.keys())
             stack.extend(obj.values())

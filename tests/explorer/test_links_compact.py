@@ -44,10 +44,10 @@ class _Mirror(LinkGraph):
         self.ref = nx.Graph()
         super().__init__(memory)
 
-    def _add_link(self, a: int, b: int, length: float) -> None:
+    def _add_link(self, a: int, b: int, length: float, capsule=None, **hints) -> None:
         if not self.ref.has_edge(a, b):
             self.ref.add_edge(a, b, weight=float(length))
-        super()._add_link(a, b, length)
+        super()._add_link(a, b, length, capsule, **hints)
 
     def _remove_link(self, a: int, b: int) -> None:
         if self.ref.has_edge(a, b):
@@ -201,17 +201,29 @@ def test_incremental_links_equal_a_mirror_built_from_scratch(seed, steps):
     assert all(g.nodes[u]["pos"] == scratch.position(u) for u in g.nodes)
 
 
-def test_vertex_links_are_bits_and_the_rest_small_dicts():
+def test_vertex_links_are_bits_trail_links_capsules_cut_links_column_bytes():
+    """Where each kind of link is stored (module docstring of `colony.explorer.links`)."""
     terrain = generate_terrain(PARAMS, 3)
     ex = _explorer(terrain, 3, 200, 10.0)
     links = ex.links
     n = terrain.n_vertices
-    vv = [(u, w) for u, w in links.ref.edges if 0 <= u < n and 0 <= w < n]
-    assert vv
+    ref = _links_of(links.ref)
+    vv = [(u, w) for u, w in ref if 0 <= u < n and 0 <= w < n]
+    trail = [(u, w) for u, w in ref if u < 0]
+    cut = [(u, w) for u, w in ref if w >= n]
+    assert vv and trail
     assert len(links._bits) == (terrain.visibility.n_pairs + 7) // 8
-    assert all(
-        not (0 <= u < n) or any(not 0 <= w < n for w in row) for u, row in links._dyn.items()
-    )
+    bits = np.unpackbits(np.frombuffer(bytes(links._bits), np.uint8), bitorder="little")
+    assert int(bits.sum()) == len(vv)  # every vertex-vertex link is a TPN bit
+    # A trail link is its capsule's spine: held by one capsule each, unless it ends at a vertex
+    # seen later at the same point (length 0, in the dict).
+    held = int(np.count_nonzero(links._cap_flag.view & 1))
+    twins = [(u, w) for u, w in trail if ref[(u, w)] == 0.0]
+    assert held + len(twins) == len(trail)
+    # A cut node's links are the linked bytes of its column.
+    live = range(len(links._cut_id))
+    assert sum(len(links._cut_linked(s)) for s in live) == len(cut)
+    assert {(u, w) for u, row in links._extra.items() for w in row if u < w} == set(twins)
     assert links.n_nodes == links.nx_graph.number_of_nodes()
     assert links.nbytes() >= len(links._bits)
 
