@@ -601,7 +601,10 @@ class PathManager:
         if verts.size:
             verts = verts[no_link.marks()[verts] == 0]
         out: dict[int, float] = {}
-        two = [v for v in verts.tolist() if not tangency.get(v) and not mem.is_chain_end(v)]
+        # Tangency is known for vertices with both links (it never changes); of the others,
+        # only those that have both links by now need the test.
+        fresh = verts[tangency.marks()[verts] == 0] if verts.size else verts
+        two = [v for v in fresh.tolist() if not mem.is_chain_end(v)]
         if two:
             tangent = tangent_mask(
                 self.memory.terrain, np.broadcast_to(np.array(g), (len(two), 2)), np.array(two)
@@ -611,11 +614,10 @@ class PathManager:
                 tangency.set(v, _TANGENT if ok else _NOT_TANGENT)
                 if not ok:
                     no_link.add(v)
+            verts = verts[no_link.marks()[verts] == 0]
         known = self.known
         vx, vy = known._t.vx, known._t.vy
         for v in verts.tolist():
-            if v in no_link:
-                continue
             if known.crosses((vx[v], vy[v]), g):
                 self._no_goal_link.add(v)  # known parts only grow
             else:
