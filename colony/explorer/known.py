@@ -29,6 +29,7 @@ from colony.terrain.kernels import (
     _GEOM,
     _NCOLS,
     _NROWS,
+    _SEG,
     _TILE_EDGES,
     _TILE_OFFSETS,
     _TILE_TYPE,
@@ -93,6 +94,8 @@ class KnownParts:
         self._estate_of: bytearray | None = None
         self._estate = np.zeros(0, dtype=np.uint8)
         self._out = np.empty(256, dtype=np.int64)
+        self._hits = np.empty(256, dtype=np.int64)
+        self._nxt = self.terrain.vertex_next  # shared, read-only
         self._full = _full_stretches(self.terrain)
         self._version = -1
         self._cache: dict[int, tuple[Stretch, ...]] = {}
@@ -117,19 +120,24 @@ class KnownParts:
 
     def _edges_along(self, ax: float, ay: float, bx: float, by: float) -> dict[int, None]:
         """The explored edges of the crossed tiles segment a-b touches (first seen first)."""
-        mem = self.memory
-        if self._estate_of is not mem._estate:  # a view of the memory's own bytes, no copy
-            self._estate_of = mem._estate
-            self._estate = np.frombuffer(mem._estate, dtype=np.uint8)
         if self._buf is not None:
+            estate = self._estate_view()
             while True:
-                n = _known_edges(ax, ay, bx, by, self._buf, self._estate, self._out)
+                n = _known_edges(ax, ay, bx, by, self._buf, estate, self._out)
                 if n != _FULL_OUT:
                     break
                 self._out = np.empty(2 * len(self._out), dtype=np.int64)
             if n >= 0:
                 return dict.fromkeys(self._out[:n].tolist())
         return self._edges_along_py(ax, ay, bx, by)
+
+    def _estate_view(self) -> np.ndarray:
+        """The memory's edge states as a ``uint8`` view of its own bytes (no copy)."""
+        mem = self.memory
+        if self._estate_of is not mem._estate:
+            self._estate_of = mem._estate
+            self._estate = np.frombuffer(mem._estate, dtype=np.uint8)
+        return self._estate
 
     def _edges_along_py(self, ax: float, ay: float, bx: float, by: float) -> dict[int, None]:
         """`_edges_along` in Python (the fallback, and the tests' reference)."""
@@ -163,8 +171,49 @@ class KnownParts:
         if ax == bx and ay == by:
             return None
         self.tests += 1
+        if self._buf is not None:
+            estate = self._estate_view()
+            kx, ky, has = (float(skip[0]), float(skip[1]), True) if skip else (0.0, 0.0, False)
+            while True:
+                got, n_part, n_hits = _known_blocks(
+                    ax,
+                    ay,
+                    bx,
+                    by,
+                    self._buf,
+                    self._nxt,
+                    estate,
+                    self._eps,
+                    kx,
+                    ky,
+                    has,
+                    self._out,
+                    self._hits,
+                )
+                if n_part != _FULL_OUT:
+                    break
+                self._out = np.empty(2 * len(self._out), dtype=np.int64)
+                self._hits = np.empty(2 * len(self._hits), dtype=np.int64)
+            if n_part >= 0:
+                # Fully explored edges were tested in the walk; partly explored ones here.
+                if got >= 0:
+                    return ("e", got)
+                hits = self._hits[:n_hits].tolist()
+                for e in dict.fromkeys(self._out[:n_part].tolist()):
+                    if self._edge_blocks(e, ax, ay, bx, by, hits, skip):
+                        return ("e", e)
+                for v in hits:
+                    if self.memory.enters_at_vertex(v, (ax, ay), (bx, by)):
+                        return ("v", v)
+                return None
+        return self._blocker_py(ax, ay, bx, by, skip)
+
+    def _blocker_py(
+        self, ax: float, ay: float, bx: float, by: float, skip: tuple[float, float] | None
+    ) -> tuple[str, int] | None:
+        """`blocker` in Python (the fallback, and the tests' reference)."""
         hits: list[int] = []
-        for e in self._edges_along(ax, ay, bx, by):
+        for e in self._edges_along_py(ax, ay, bx, by):
             if self._edge_blocks(e, ax, ay, bx, by, hits, skip):
                 return ("e", e)
         for v in hits:
@@ -373,3 +422,164 @@ def _known_edges(sax, say, sbx, sby, buf, estate, out):  # pragma: no cover - co
                     out[n] = e
                     n += 1
     return n
+
+
+@njit
+def _blocks_whole(ax, ay, bx, by, px, py, qx, qy, eps):  # pragma: no cover - compiled
+    """`KnownParts._edge_blocks` for one fully explored edge P-Q (its one stretch, vertex ends),
+    the same arithmetic line for line: 1 if it blocks, else a bit mask of the vertex ends to
+    check (2: P, 4: Q)."""
+    abx, aby = bx - ax, by - ay
+    len_ab = math.hypot(abx, aby)
+    tol_ab = eps / len_ab
+    dx, dy = qx - px, qy - py
+    len_e = math.hypot(dx, dy)
+    dp = (abx * (py - ay) - aby * (px - ax)) / len_ab
+    dq = (abx * (qy - ay) - aby * (qx - ax)) / len_ab
+    o_p = 1 if dp > eps else (-1 if dp < -eps else 0)
+    o_q = 1 if dq > eps else (-1 if dq < -eps else 0)
+    if o_p == o_q:
+        return 0
+    da = (dx * (ay - py) - dy * (ax - px)) / len_e
+    db = (dx * (by - py) - dy * (bx - px)) / len_e
+    o_a = 1 if da > eps else (-1 if da < -eps else 0)
+    o_b = 1 if db > eps else (-1 if db < -eps else 0)
+    if o_p * o_q < 0 and o_a * o_b < 0:
+        return 1
+    tol_e = eps / len_e
+    if o_a == 0 and o_b > 0:
+        ta = ((ax - px) * dx + (ay - py) * dy) / (len_e * len_e)
+        if 0.0 + tol_e < ta < 1.0 - tol_e:
+            return 1
+    if o_b == 0 and o_a > 0:
+        tb = ((bx - px) * dx + (by - py) * dy) / (len_e * len_e)
+        if 0.0 + tol_e < tb < 1.0 - tol_e:
+            return 1
+    out = 0
+    if o_p == 0:
+        u = ((px - ax) * abx + (py - ay) * aby) / (len_ab * len_ab)
+        if not (u < -tol_ab or u > 1.0 + tol_ab):
+            out |= 2
+    if o_q == 0:
+        u = ((qx - ax) * abx + (qy - ay) * aby) / (len_ab * len_ab)
+        if not (u < -tol_ab or u > 1.0 + tol_ab):
+            out |= 4
+    return out
+
+
+@njit
+def _known_blocks(  # pragma: no cover - compiled
+    sax, say, sbx, sby, buf, nxt, estate, eps, kx, ky, has_skip, part, hits
+):
+    """`KnownParts.blocker`'s walk: fully explored edges tested on the way, partly explored
+    ones listed for Python (their stretches live in the memory's dicts).
+
+    The walk is `_known_edges`'s. A fully explored edge's stretch is the whole edge, from its
+    vertex to the next, read from the kernel tables (the terrain's vertices).
+
+    Returns:
+        ``(edge, n_part, n_hits)``: the first fully explored edge that blocks (-1: none), how
+        many partly explored edges were written to ``part`` (with repeats; ``-UNSURE`` and
+        `_FULL_OUT` as in `_known_edges`), and how many vertex ends to check to ``hits``.
+    """
+    ints, flts, small = _views(buf)
+    if sax > sbx:
+        ax, ay, bx, by = sbx, sby, sax, say
+    else:
+        ax, ay, bx, by = sax, say, sbx, sby
+    xs, ys, xp, yp, geom = ints[_XS], ints[_YS], ints[_XS_PAD], ints[_YS_PAD], ints[_GEOM]
+    gx, xstep, gy, ystep = flts[geom], flts[geom + 1], flts[geom + 2], flts[geom + 3]
+    ncols, nrows = ints[_NCOLS], ints[_NROWS]
+    tile_type, offsets, edges = ints[_TILE_TYPE], ints[_TILE_OFFSETS], ints[_TILE_EDGES]
+    seg = ints[_SEG]
+    first = _index(ax, gx, xstep, ncols, flts, xp)
+    if ax == flts[xp + first + 1]:
+        first -= 1
+    first = first if first > 0 else 0
+    last = _index(bx, gx, xstep, ncols, flts, xp)
+    last = last if last < ncols else ncols - 1
+    one_row = -1
+    if last > first and flts[xs] <= ax and bx <= flts[xs + ncols]:
+        ylo, yhi = (ay, by) if ay <= by else (by, ay)
+        if flts[ys] <= ylo and yhi <= flts[ys + nrows]:
+            row = _index(yhi, gy, ystep, nrows, flts, yp)
+            row = row if row < nrows else nrows - 1
+            if ylo > flts[yp + row + 1] or (ylo == flts[yp + row + 1] and row == 0):
+                one_row = row
+    dx, dy = bx - ax, by - ay
+    tol_seg = _REL_TOL * (abs(ay) + abs(by))
+    n = 0
+    nh = 0
+    cap = part.shape[0]
+    hcap = hits.shape[0]
+    for col in range(first, last + 1):
+        x0, x1 = flts[xs + col], flts[xs + col + 1]
+        if one_row >= 0:
+            low = high = one_row
+            tol = ylo = yhi = 0.0
+        else:
+            xl = x0 if x0 > ax else ax
+            xr = x1 if x1 < bx else bx
+            if dx == 0.0:
+                yl, yr, tol = ay, by, 0.0
+            else:
+                exact_l = xl == ax or xl == bx
+                exact_r = xr == ax or xr == bx
+                if exact_l:
+                    yl = ay if xl == ax else by
+                else:
+                    yl = ay + ((xl - ax) / dx) * dy
+                if exact_r:
+                    yr = by if xr == bx else ay
+                else:
+                    yr = ay + ((xr - ax) / dx) * dy
+                tol = 0.0 if (exact_l and exact_r) else tol_seg
+            ylo, yhi = (yl, yr) if yl <= yr else (yr, yl)
+            v = ylo - tol
+            low = _index(v, gy, ystep, nrows, flts, yp)
+            if v == flts[yp + low + 1]:
+                low -= 1
+            low = low if low > 0 else 0
+            high = _index(yhi + tol, gy, ystep, nrows, flts, yp)
+            high = high if high < nrows else nrows - 1
+        for row in range(low, high + 1):
+            y0, y1 = flts[ys + row], flts[ys + row + 1]
+            if tol != 0.0 and not (y0 <= yhi - tol and y1 >= ylo + tol):
+                touch = _touches_box(ax, ay, bx, by, x0, y0, x1, y1)
+                if touch == UNSURE:
+                    return -1, -UNSURE, 0
+                if touch == 0:
+                    continue
+            tile = row * ncols + col
+            if small[tile_type + tile] != _CROSSED:
+                continue
+            for k in range(ints[offsets + tile], ints[offsets + tile + 1]):
+                e = ints[edges + k]
+                state = estate[e]
+                if state == _UNEXPLORED:
+                    continue
+                if state != _FULLY:
+                    if n == cap:
+                        return -1, _FULL_OUT, 0
+                    part[n] = e
+                    n += 1
+                    continue
+                r = seg + 8 * e  # the edge's row: its start and end points
+                px, py, qx, qy = flts[r], flts[r + 1], flts[r + 2], flts[r + 3]
+                if px == qx and py == qy:
+                    continue  # a zero-length edge holds no stretch
+                if has_skip and ((px == kx and py == ky) or (qx == kx and qy == ky)):
+                    continue
+                code = _blocks_whole(sax, say, sbx, sby, px, py, qx, qy, eps)
+                if code == 1:
+                    return e, n, nh
+                if code:
+                    if nh + 2 > hcap:
+                        return -1, _FULL_OUT, 0
+                    if code & 2:
+                        hits[nh] = e
+                        nh += 1
+                    if code & 4:
+                        hits[nh] = nxt[e]
+                        nh += 1
+    return -1, n, nh

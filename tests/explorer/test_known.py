@@ -89,3 +89,38 @@ def test_compiled_walk_grows_its_buffer_and_falls_back(monkeypatch):
     monkeypatch.setattr(known_mod, "_known_edges", undecided)
     assert list(known._edges_along(*seg)) == expect
     assert calls
+
+
+@PROPS
+@given(seed=st.integers(0, 10_000))
+def test_compiled_blocker_agrees_with_the_python_one(seed):
+    """The walk that tests fully explored edges on the way gives the Python walk's verdict on
+    random segments, segments between memory nodes and vertices (the degenerate contacts),
+    and with a cut node's point skipped (goal-link optimism); the part it names blocks."""
+    from colony.terrain import generate_terrain
+
+    terrain = generate_terrain(SMALL, seed)
+    if terrain.n_vertices == 0:
+        return
+    rng = np.random.default_rng(seed)
+    memory = TerrainMemory(terrain)
+    random_walk(terrain, memory, rng, 150, 3.0, float(rng.uniform(5, 40)))
+    known = KnownParts(memory)
+    nodes = memory.node_positions(memory.nodes())
+    ends = np.concatenate([nodes, terrain.vertices, rng.uniform(0, 200, (40, 2))])
+    cuts = [memory.cut_node(c) for c in memory.cut_node_ids().tolist()]
+    blocked = 0
+    segs = [tuple(s) for s in _segments(terrain, rng, 60)]
+    for _ in range(200):
+        a, b = ends[rng.integers(len(ends))], ends[rng.integers(len(ends))]
+        segs.append((float(a[0]), float(a[1]), float(b[0]), float(b[1])))
+    for ax, ay, bx, by in segs:
+        skips = [None] + [tuple(map(float, c.position)) for c in cuts[:2]]
+        for skip in skips:
+            got = known.blocker((ax, ay), (bx, by), skip=skip)
+            want = known._blocker_py(ax, ay, bx, by, skip) if (ax, ay) != (bx, by) else None
+            assert (got is None) == (want is None), ((ax, ay, bx, by), skip, got, want)
+            if got is not None and skip is None:
+                assert known.still_blocks(got, (ax, ay), (bx, by))
+                blocked += 1
+    assert blocked > 0 or not memory.known_edges().size
