@@ -105,6 +105,8 @@ from colony.explorer.planner import (
     shortest_verified,
 )
 from colony.geometry.pip import points_in_ring
+from colony.terrain.collision import kernel_tables
+from colony.terrain.kernels import FREE, UNSURE, free_kernel
 
 if TYPE_CHECKING:
     from colony.terrain.terrain import Terrain
@@ -127,6 +129,9 @@ class ExplorerStatus(Enum):
     REACHED = "reached"
     UNREACHABLE = "unreachable"
     EXPLORED = "explored"
+
+
+_MOVING = ExplorerStatus.MOVING
 
 
 class Event(NamedTuple):
@@ -357,6 +362,8 @@ class Explorer:
         self._visited: set[tuple[float, float]] = set()
         self._return_blocked_at: tuple[float, float] | None = None
         self._foreign = True
+        # The packed collision tables, for `_free` (shared by the terrain's explorers).
+        self._ktab = kernel_tables(terrain)
         self.memory.update(p, view_radius)
         self._my_version = self.memory.version
 
@@ -605,7 +612,7 @@ class Explorer:
         """Steps 1, 3 and 4 for the current leg: the point to head for, or a verdict."""
         g = self._leg
         assert g is not None
-        if math.dist(p, g) <= self.speed and self.terrain.is_free(p, g):
+        if math.dist(p, g) <= self.speed and self._free(p, g):
             return g  # step 1: this step ends on the goal
         if not self._straight_blocked(p, g):
             self.path_manager.deactivate()
@@ -627,16 +634,17 @@ class Explorer:
 
     def step(self) -> np.ndarray:
         """One iteration (module docstring); returns the velocity (the displacement made)."""
-        if self.status is not ExplorerStatus.MOVING:
+        if self.status is not _MOVING:
             return np.zeros(2)
-        clock = time.perf_counter()
+        clock = time.perf_counter
+        start = clock()
         self.steps += 1
         p = self._p
-        t0 = time.perf_counter()
         mem = self.memory
         foreign = mem.version != self._my_version  # merged from another memory
         learnt = mem.update(p, self.view_radius)  # step 2
-        self.timers["memory"] += time.perf_counter() - t0
+        timers = self.timers
+        timers["memory"] += clock() - start
         if foreign:
             self._foreign = True  # known parts may have appeared anywhere
         if learnt or foreign:
@@ -650,12 +658,22 @@ class Explorer:
                 self._stuck()
             self._visited.add(p)
         target = self._decide(p)
-        v = np.zeros(2)
-        if target is not None:
-            v = self._move(p, target)
-        self._my_version = self.memory.version
-        self.timers["step"] += time.perf_counter() - clock
+        v = self._move(p, target) if target is not None else np.zeros(2)
+        self._my_version = mem.version
+        timers["step"] += clock() - start
         return v
+
+    def _free(self, a: tuple[float, float], b: tuple[float, float]) -> bool:
+        """`Terrain.is_free` of segment a-b: its compiled kernel called directly (the same
+        answers; `Terrain.is_free` decides where the kernel is unsure), as this runs a few times
+        a step."""
+        tables = self._ktab
+        if tables is None:
+            return True  # no obstacles
+        code = free_kernel(a[0], a[1], b[0], b[1], tables)
+        if code == UNSURE:
+            return self.terrain.is_free(a, b)
+        return code == FREE
 
     def _decide(self, p: tuple[float, float]) -> tuple[float, float] | None:
         """The point to head for this step, after handling reached / unreachable legs."""
@@ -713,7 +731,7 @@ class Explorer:
         self, p: tuple[float, float], w: tuple[float, float]
     ) -> tuple[tuple[float, float], bool] | None:
         """One free step from p towards w: ``(new position, nudged)``, or None if none is free."""
-        is_free = self.terrain.is_free
+        is_free = self._free
         dx, dy = w[0] - p[0], w[1] - p[1]
         d = math.hypot(dx, dy)
         if d <= self.speed:
@@ -781,15 +799,15 @@ class Explorer:
             self.memory.record_position(p)  # a turning point: the direction changes here
         self._heading = target
         self._nudged = nudged
-        v = np.array((q[0] - p[0], q[1] - p[1]))
-        self._last_step = (float(v[0]), float(v[1]))
-        self.distance_walked += math.hypot(v[0], v[1])
+        dx, dy = q[0] - p[0], q[1] - p[1]
+        self._last_step = (float(dx), float(dy))
+        self.distance_walked += math.hypot(dx, dy)
         self._p = q
-        if self._mode in ("goto", "return") and q == self._final:
+        if q == self._final and self._mode in ("goto", "return"):
             self.memory.update(q, self.view_radius)
             self._route = []
             self._arrive()
-        return v
+        return np.array((dx, dy))
 
     def _stuck(self) -> None:
         """No free step on this leg (or too many blocked ones): give the leg up for now.
@@ -821,7 +839,7 @@ class Explorer:
             return None
         f = 0.5 * self.speed / d
         q = (p[0] + dx * f, p[1] + dy * f)
-        if not self.terrain.in_bounds(q) or not self.terrain.is_free(p, q):
+        if not self.terrain.in_bounds(q) or not self._free(p, q):
             return None
         return q
 

@@ -95,18 +95,40 @@ Deviations from the paper's text, and why
 Speed
 =====
 
-`update` runs every step for every explorer. It first looks up a per-explorer byte per grid tile
-(*done*: every edge listed in the tile is fully explored; tiles without edges start done): if every
-tile of the view circle's bounding square is done, nothing can be learned and it returns at once
-(about 2 µs). Otherwise it walks the edge lists of the tiles that are not done (marking done those
-left with no open edge), keeps the edges not fully explored that meet the closed disc, and works on
-those few in plain Python over per-terrain lists shared by all memories (numpy's per-call cost
-would dominate for a handful of edges). A seen vertex is only sent to the (costly) sight-line test
-when the test could change something: a stretch from it that is not yet remembered, or a
-neighbour in the circle to link to. Never-seen vertices first pass the exact local test at the
-vertex (the sight line must not enter the obstacle at the vertex itself), which drops the back
-sides of obstacles without a grid walk. Nothing here depends on the terrain's size or on how much
-the memory holds. Measured costs: `benchmarks.memory_bench`.
+`update` runs every step for every explorer, so it has a fast path (the default), and the full
+update beside it (``fast_update=False``, and always for ``tangent_front_edges=False`` or an
+infinite radius), which the fast one is tested against (`tests/explorer/test_memory_fast.py`, on
+random terrains and walks: the same memory after every update).
+
+*Full update.* A per-explorer byte per grid tile (*done*: every edge the tile lists is fully
+explored) skips the finished tiles of the view circle's bounding square; the edges of the others
+that are not fully explored and meet the closed disc go through steps 2-8 in plain Python over
+per-terrain lists shared by all memories (numpy's per-call cost would dominate for a handful of
+edges).
+
+*Fast update* (issue 8: a step where nothing new can be in view must cost next to nothing).
+
+- Step 1 from a shared lattice (`_NearEdges`, kept in the grid's memo, one per view radius):
+  square cells of half the radius, each listing the edges within ``r`` of any point of it (a
+  superset of what any view disc centred in the cell can meet), with what steps 2-8 read of
+  each edge precomputed (its box, end points, direction, the neighbours of its ends). The memory
+  keeps the list of its cell without the fully explored edges (`_rewindow`) while the explorer
+  stays in the cell and no edge becomes fully explored. An explorer in a cell with none left (all
+  round it is known, or there are no obstacles near) pays a few comparisons and returns: the
+  open capsule's end is all that moves.
+- Steps 2-8 only where an answer can change the memory (`_update_fast`): an edge whose box misses
+  the disc's bounding square is dropped at once; a sight line is tested only for a never-seen
+  vertex in the circle, for the ends of an edge wholly in the circle (linked when both are
+  visible), or for the end of an edge facing the explorer whose stretch out to the circle is not
+  remembered yet; each vertex once an update. The exact local test at the vertex comes first and
+  shares its orientation with the edge's facing test; the grid test calls the compiled collision
+  kernel directly. Crossings are computed only where a stretch needs them.
+
+Neither path's cost depends on the terrain's size or on how much the memory holds: the cells are
+a fixed size around the explorer, and what is looked up per edge is a table entry. Measured costs:
+`benchmarks.memory_bench`; on the reference run (valley.toml, 50 foragers, 2,000 steps) the fast
+update costs under half of the full one per call in the run (about a third replayed alone, where
+the caches stay warm).
 
 Queries (for the path manager)
 ==============================
@@ -122,13 +144,15 @@ paper's optimist), `crosses_known`; `covers_segment` / `SegmentCoverage` (link c
 Memory
 ======
 
-Per explorer, terrain-sized tables are bytes only: ``uint8`` per vertex (seen), per edge (state)
-and per grid tile (done). Everything else grows with what was seen: a dict per partly explored
-edge, a dict of live cut nodes, growing arrays of the vertex nodes in creation order (with the
-index of the position they were first seen from), of fully explored edges, and of capsules
-(``(k, 5)`` float64, 40 bytes a turning point), plus the coverage records of asked segments
-(`forget_segment`, `clear_coverage`). `nbytes` estimates the total. Terrain tables that the scalar
-update reads as Python lists are built once per terrain and shared by every memory.
+Per explorer, terrain-sized tables are bytes only: ``uint8`` per vertex (seen) and per edge
+(state), and, made only if the full update runs, per grid tile (done). Everything else grows with
+what was seen: a dict per partly explored edge, a dict of live cut nodes, growing arrays of the
+vertex nodes in creation order (with the index of the position they were first seen from), of
+fully explored edges, and of capsules (``(k, 5)`` float64, 40 bytes a turning point), plus the
+coverage records of asked segments (`forget_segment`, `clear_coverage`) and the fast update's
+window (one cell's list). `nbytes` estimates the total. Terrain tables that the scalar update reads
+as Python lists, and the fast update's cells, are built once per terrain and shared by every
+memory.
 """
 
 from __future__ import annotations
@@ -144,8 +168,10 @@ import numpy as np
 
 from colony.geometry.capsule import points_in_capsules, segment_capsule_params
 from colony.geometry.intervals import TOL, Pairs, covers, insert, union
-from colony.geometry.primitives import orient2d_scalar
+from colony.geometry.primitives import _ERRBOUND_A, _TINY, orient2d_scalar
+from colony.terrain.collision import kernel_tables
 from colony.terrain.grid import TileType
+from colony.terrain.kernels import FREE, UNSURE, free_kernel
 from colony.terrain.tables import scalar_tables
 from colony.terrain.tangent import tangent_mask
 
@@ -169,6 +195,11 @@ _FULL: Pairs = ((0.0, 1.0),)
 # Up to this many sight lines are tested one by one (the terrain's scalar path is faster than its
 # vectorised one for a few segments).
 _SCALAR_SIGHT_LINES = 8
+# The fast update's shared lattice of cells (`_NearEdges`) is made in blocks of this many cells
+# squared.
+_BLOCK_BITS = 3
+_BLOCK = 1 << _BLOCK_BITS
+_BLOCK_MASK = _BLOCK - 1
 # Dead band of `crosses_known`, relative to the terrain's size.
 _EPS_REL = 1e-9
 
@@ -336,6 +367,9 @@ class TerrainMemory:
         tangent_front_edges: Follow the edge facing the explorer at a visible tangent chain end
             (default, a deviation explained in the module docstring); False: the paper's
             literal step 5.
+        fast_update: Take the fast path of `update` (default; module docstring, *Speed*).
+            False: the full update every step, which remembers exactly the same (the fast
+            path's reference in the tests). The paper's literal rule always takes the full one.
 
     Attributes:
         terrain: The terrain.
@@ -343,9 +377,14 @@ class TerrainMemory:
         version: Incremented whenever the remembered content changes (update or merge).
     """
 
-    def __init__(self, terrain: Terrain, *, tangent_front_edges: bool = True) -> None:
+    def __init__(
+        self, terrain: Terrain, *, tangent_front_edges: bool = True, fast_update: bool = True
+    ) -> None:
         self.terrain = terrain
         self.tangent_front_edges = bool(tangent_front_edges)
+        # The fast update (see *Speed*) implements the default rule only; the paper's literal
+        # step 5 (``tangent_front_edges=False``) always takes the full update.
+        self._fast = bool(fast_update) and self.tangent_front_edges
         n = terrain.n_vertices
         self._n = n
         grid = terrain.grid
@@ -360,7 +399,9 @@ class TerrainMemory:
         # access, with numpy views over the same bytes for vectorised reads.
         self._seen = bytearray(n)
         self._estate = bytearray(n)
-        self._done = bytearray((grid.tile_type != TileType.CROSSED).astype(np.uint8).tobytes())
+        # The full update's per-tile *done* bytes, made when it first runs (the fast update
+        # needs none).
+        self._done: bytearray | None = None
         # Grows with what was seen.
         self._stretch: dict[int, tuple[Pairs, tuple[tuple[int, int], ...]]] = {}
         self._cuts: dict[int, tuple[int, float, int]] = {}
@@ -374,6 +415,11 @@ class TerrainMemory:
         self._full_order = array("i")
         self._caps = _Grow((5,), np.float64)
         self._coverage: dict[tuple[float, float, float, float], SegmentCoverage | None] = {}
+        # The fast update's window (`_rewindow`): the cell's box, the radius, the number of
+        # fully explored edges when it was made, and its edge records.
+        self._w: tuple[Any, ...] = (math.inf, -math.inf, math.inf, -math.inf, -1.0, -1, ())
+        self._near: _NearEdges | None = None
+        self._ktab = kernel_tables(terrain)
         # Path state.
         self._turn: tuple[float, float] | None = None
         self._pos: tuple[float, float] | None = None
@@ -398,35 +444,267 @@ class TerrainMemory:
             (or cut nodes gone by a join).
         """
         px, py, r = float(position[0]), float(position[1]), float(radius)
-        self._track(px, py, r)
+        # The open capsule's end.
+        if self._turn is None:
+            self._turn = (px, py)
+            self._open_radius = r
+        elif self._open_radius is None or r < self._open_radius:
+            self._open_radius = r
+        self._pos = (px, py)
+        self._radius = r
         self.changed = False
         if self._n == 0 or not r >= 0.0:
             return False
-        # Fast path: every tile of the bounding square holds only fully explored edges. The range
-        # is widened by a hair so that rounding never drops a tile the square touches.
-        nc = self._ncols
-        c0 = min(max(math.floor((px - r) * self._inv_tw - 1e-9), 0), nc - 1)
-        c1 = min(max(math.floor((px + r) * self._inv_tw + 1e-9), 0), nc - 1)
-        r0 = min(max(math.floor((py - r) * self._inv_th - 1e-9), 0), self._nrows - 1)
-        r1 = min(max(math.floor((py + r) * self._inv_th + 1e-9), 0), self._nrows - 1)
-        done = self._done
-        undone: list[int] = []
-        for row in range(r0 * nc, r1 * nc + 1, nc):
-            if 0 in done[row + c0 : row + c1 + 1]:
-                undone.extend(t for t in range(row + c0, row + c1 + 1) if not done[t])
-        if not undone:
-            return False
-        changed = self._update_slow(px, py, r, undone)
+        if self._fast and r < math.inf:
+            # Step 1 for the cell the explorer is in (see `_rewindow`).
+            x0, x1, y0, y1, wr, n_full, edges = self._w
+            if not (
+                x0 <= px <= x1 and y0 <= py <= y1 and wr == r and n_full == len(self._full_order)
+            ):
+                edges = self._rewindow(px, py, r)
+            if not edges:
+                return False  # nothing but fully explored edges near: nothing to learn
+            changed = self._update_fast(px, py, r, edges)
+        else:
+            # The tile range of the view circle's bounding square, widened by a hair so that
+            # rounding never drops a tile the square touches.
+            nc = self._ncols
+            c0 = min(max(math.floor((px - r) * self._inv_tw - 1e-9), 0), nc - 1)
+            c1 = min(max(math.floor((px + r) * self._inv_tw + 1e-9), 0), nc - 1)
+            r0 = min(max(math.floor((py - r) * self._inv_th - 1e-9), 0), self._nrows - 1)
+            r1 = min(max(math.floor((py + r) * self._inv_th + 1e-9), 0), self._nrows - 1)
+            done = self._done_tiles()
+            undone: list[int] = []
+            for row in range(r0 * nc, r1 * nc + 1, nc):
+                if 0 in done[row + c0 : row + c1 + 1]:
+                    undone.extend(t for t in range(row + c0, row + c1 + 1) if not done[t])
+            if not undone:
+                return False
+            changed = self._update_slow(px, py, r, undone)
         if changed:
             self.changed = True
             self.version += 1
         return changed
 
+    def _rewindow(self, px: float, py: float, r: float) -> tuple[tuple[Any, ...], ...]:
+        """Step 1 of the fast update: the edges near the explorer that are not fully explored.
+
+        The records of the shared cell of ``(px, py)`` (`_NearEdges`: every edge that a view
+        circle of radius ``r`` centred in the cell can meet), without the fully explored ones
+        (only those can still teach something, paper section 3); kept (`_w`) while the explorer
+        stays in the cell, the radius stays and no edge becomes fully explored.
+        """
+        near = self._near
+        if near is None or near.r != r:
+            near = self._near = _near_edges(self.terrain, r)
+        x0, x1, y0, y1, recs = near.cell(px, py)
+        estate = self._estate
+        edges = tuple([rec for rec in recs if estate[rec[4]] != _FULLY])
+        self._w = (x0, x1, y0, y1, r, len(self._full_order), edges)
+        return edges
+
+    def _update_fast(
+        self, px: float, py: float, r: float, win: tuple[tuple[Any, ...], ...]
+    ) -> bool:
+        """Steps 2-8 of the update (paper section 3, "Ažuriranje PNOD-ova") over a window's
+        edges, testing only what can change the memory.
+
+        The same memory as `_update_slow` (the full update: a property test checks it), with
+        less work. A sight line (step 2) is tested only where its answer matters: a never-seen
+        vertex in the circle (it may become a vertex node), both ends of an edge wholly in the
+        circle (linked when both are visible; the second only if the first is, or if it was never
+        seen), and the one end in the circle of an edge that faces the explorer when the stretch
+        from it to the circle is not remembered yet (step 7). The full update tests more
+        vertices, but their answers cannot change what it stores. Each vertex is tested at most
+        once an update, and the crossings of the circle are only computed where a stretch needs
+        them. Edges are united in increasing index order, as the full update does, so new cut
+        nodes get the same ids.
+        """
+        rr = r * r
+        seen, stretch = self._seen, self._stretch
+        vis: dict[int, bool] = {}
+        new_nodes: list[int] = []
+        changed = False
+        # The disc's bounding square, grown by a margin far above rounding: an edge whose
+        # bounding box misses it is farther than r, so the exact test below would drop it too.
+        grow = r + self._near.margin  # type: ignore[union-attr]
+        xl, xr, yl, yr = px - grow, px + grow, py - grow, py + grow
+        for rec in win:
+            if rec[0] > xr or rec[1] < xl or rec[2] > yr or rec[3] < yl:
+                continue
+            _, _, _, _, e, b, ax, ay, bx, by, dx, dy, qa, ends = rec
+            fx, fy = ax - px, ay - py
+            qb = fx * dx + fy * dy
+            # Closest point of the edge to the explorer: is the edge in the closed disc?
+            s = -qb / qa
+            s = 0.0 if s < 0.0 else (1.0 if s > 1.0 else s)
+            cx, cy = fx + s * dx, fy + s * dy
+            if cx * cx + cy * cy > rr:
+                continue
+            fa = fx * fx + fy * fy
+            gx, gy = bx - px, by - py
+            a_in = fa <= rr
+            b_in = gx * gx + gy * gy <= rr
+            if a_in or b_in:
+                # The sign of orient(a, b, p) (`orient2d_scalar`'s filter written out): whether
+                # the edge faces the explorer (< 0), and half of both end vertices' local tests.
+                left, right = fx * gy, fy * gx
+                det, bound = left - right, _ERRBOUND_A * (abs(left) + abs(right))
+                if bound >= _TINY and (det > bound or -det > bound):
+                    o_ab = 1 if det > 0.0 else -1
+                else:
+                    o_ab = orient2d_scalar(ax, ay, bx, by, px, py)
+            else:
+                o_ab = 0
+            if a_in and b_in:
+                # Steps 3, 4 and 6: new nodes; the edge is linked when both ends are visible.
+                a_vis = vis.get(e)
+                if a_vis is None:
+                    a_vis = vis[e] = self._sees_start(px, py, ax, ay, fx, fy, o_ab, ends)
+                    if a_vis and not seen[e]:
+                        new_nodes.append(e)
+                if a_vis or not seen[b]:
+                    b_vis = vis.get(b)
+                    if b_vis is None:
+                        b_vis = vis[b] = self._sees_end(px, py, bx, by, gx, gy, o_ab, ends)
+                        if b_vis and not seen[b]:
+                            new_nodes.append(b)
+                    if a_vis and b_vis and self._unite(e, 0.0, 1.0):
+                        changed = True
+                continue
+            if a_in or b_in:
+                # Steps 3, 5 and 7: the one end in the circle (v), a node if never seen and
+                # visible; the stretch from it out to the circle when the edge faces the explorer.
+                v = e if a_in else b
+                v_vis = vis.get(v)
+                if v_vis is None and not seen[v]:
+                    if a_in:
+                        v_vis = self._sees_start(px, py, ax, ay, fx, fy, o_ab, ends)
+                    else:
+                        v_vis = self._sees_end(px, py, bx, by, gx, gy, o_ab, ends)
+                    vis[v] = v_vis
+                    if v_vis:
+                        new_nodes.append(v)
+                if (v_vis is not None and not v_vis) or o_ab >= 0:
+                    continue
+                # The crossing of the edge's line with the circle, stable roots (citardauq).
+                qc = fa - rr
+                disc = qb * qb - qa * qc
+                root = math.sqrt(disc) if disc > 0.0 else 0.0
+                q = -(qb + math.copysign(root, qb))
+                r1_ = q / qa
+                r2_ = qc / q if q != 0.0 else 0.0
+                if a_in:
+                    lo, hi = 0.0, min(max(max(r1_, r2_), _T_MIN), _T_MAX)
+                else:
+                    lo, hi = min(max(min(r1_, r2_), _T_MIN), _T_MAX), 1.0
+                if not hi - lo > TOL:
+                    continue  # a vertex on the circle: nothing seen along the edge
+                if e in stretch and _pairs_cover(stretch[e][0], lo, hi):
+                    continue  # remembered already: the sight line cannot change anything
+                if v_vis is None:
+                    if a_in:
+                        v_vis = self._sees_start(px, py, ax, ay, fx, fy, o_ab, ends)
+                    else:
+                        v_vis = self._sees_end(px, py, bx, by, gx, gy, o_ab, ends)
+                    vis[v] = v_vis
+                    if not v_vis:
+                        continue
+            else:
+                # Step 8: no vertex in view, the stretch between the two crossings (as above).
+                qc = fa - rr
+                disc = qb * qb - qa * qc
+                root = math.sqrt(disc) if disc > 0.0 else 0.0
+                q = -(qb + math.copysign(root, qb))
+                r1_ = q / qa
+                r2_ = qc / q if q != 0.0 else 0.0
+                lo = min(max(min(r1_, r2_), _T_MIN), _T_MAX)
+                hi = min(max(max(r1_, r2_), _T_MIN), _T_MAX)
+                if not hi - lo > TOL:
+                    continue  # a tangent: nothing seen along the edge
+            if self._unite(e, lo, hi):
+                changed = True
+        if new_nodes:
+            new_nodes.sort()
+            self._add_nodes(new_nodes, (px, py))
+            changed = True
+        return changed
+
+    def _sees_start(
+        self, px: float, py: float, x: float, y: float, ux: float, uy: float, o_ab: int, ends
+    ) -> bool:
+        """Step 2's sight-line test of an edge's start vertex a: the exact local test, then the
+        grid (the answers of `_visible`).
+
+        The local test: the sight line enters the obstacle at the vertex when the explorer is
+        strictly left of both of its edges (a convex vertex) or of one (a reflex one). The
+        outgoing edge is the record's own (``o_ab``, the sign of ``orient(a, b, p)``), the
+        incoming one from ``ends`` (`_NearEdges`); ``(ux, uy) = a - p``.
+        """
+        pax, pay, convex = ends[0], ends[1], ends[2]
+        if convex if o_ab > 0 else not convex:
+            # Left of the outgoing edge and convex, or not left of it and reflex: the
+            # incoming edge decides (orient(prev, a, p) > 0, the filter written out).
+            wx, wy = pax - px, pay - py
+            left, right = wx * uy, wy * ux
+            det, bound = left - right, _ERRBOUND_A * (abs(left) + abs(right))
+            if bound >= _TINY and (det > bound or -det > bound):
+                left_in = det > 0.0
+            else:
+                left_in = orient2d_scalar(pax, pay, x, y, px, py) > 0
+            if left_in:
+                return False
+        elif not convex:
+            return False  # reflex, left of its outgoing edge
+        return self._free_to(px, py, x, y)
+
+    def _sees_end(
+        self, px: float, py: float, x: float, y: float, ux: float, uy: float, o_ab: int, ends
+    ) -> bool:
+        """`_sees_start` for an edge's end vertex b: its incoming edge is the record's own, its
+        outgoing one from ``ends``; ``(ux, uy) = b - p``."""
+        nbx, nby, convex = ends[3], ends[4], ends[5]
+        if convex if o_ab > 0 else not convex:
+            wx, wy = nbx - px, nby - py
+            left, right = ux * wy, uy * wx
+            det, bound = left - right, _ERRBOUND_A * (abs(left) + abs(right))
+            if bound >= _TINY and (det > bound or -det > bound):
+                left_out = det > 0.0
+            else:
+                left_out = orient2d_scalar(x, y, nbx, nby, px, py) > 0
+            if left_out:
+                return False
+        elif not convex:
+            return False
+        return self._free_to(px, py, x, y)
+
+    def _free_to(self, px: float, py: float, x: float, y: float) -> bool:
+        """Whether the sight line from the explorer to a vertex is free: the compiled collision
+        kernel called directly (`Terrain.is_free` where it is unsure)."""
+        code = free_kernel(px, py, x, y, self._ktab)
+        if code == UNSURE:
+            return self.terrain.is_free((px, py), (x, y))
+        return code == FREE
+
+    def _done_tiles(self) -> bytearray:
+        """The full update's byte per grid tile: 1 when every edge it lists is fully explored
+        (tiles without edges start so), made on first use."""
+        if self._done is None:
+            grid = self._grid
+            tiles = (grid.tile_type != TileType.CROSSED).astype(np.uint8)
+            self._done = bytearray(tiles.tobytes())
+        return self._done
+
     def _update_slow(self, px: float, py: float, r: float, undone: list[int]) -> bool:
-        """Steps 1-8 on the tiles of the view square that are not done (pure Python: few items)."""
+        """Steps 1-8 on the tiles of the view square that are not done (pure Python: few items).
+
+        The full update: every step on every edge in view, as the module docstring lists them.
+        The paper's literal rule (``tangent_front_edges=False``) runs it, and it is the reference
+        the fast update (`_update_fast`) is tested against.
+        """
         lists = self._lists
         offsets, tile_edges = lists.offsets, lists.tile_edges
-        estate, done = self._estate, self._done
+        estate, done = self._estate, self._done_tiles()
         # Step 1: the edges of those tiles that are not fully explored; a tile left with none is
         # done from now on.
         cand: set[int] = set()
@@ -582,10 +860,24 @@ class TerrainMemory:
         if self._estate[e] == _FULLY:
             return 0
         rec = self._stretch.get(e)
-        old_pairs: Pairs = rec[0] if rec is not None else ()
-        new_pairs = insert(old_pairs, lo, hi)
-        if new_pairs == old_pairs:
-            return 0
+        if rec is None:
+            return self._store(e, rec, ((lo, hi),))
+        old_pairs: Pairs = rec[0]
+        if len(old_pairs) == 1:
+            # `insert` written out for the usual single stretch (the same pairs).
+            a, b = pair = old_pairs[0]
+            if b < lo - TOL:
+                new_pairs: Pairs = (pair, (lo, hi))
+            elif a > hi + TOL:
+                new_pairs = ((lo, hi), pair)
+            elif a <= lo and hi <= b:
+                return 0
+            else:
+                new_pairs = ((a if a < lo else lo, b if b > hi else hi),)
+        else:
+            new_pairs = insert(old_pairs, lo, hi)
+            if new_pairs == old_pairs:
+                return 0
         return self._store(e, rec, new_pairs)
 
     def _store(self, e: int, rec, new_pairs: Pairs) -> int:
@@ -605,39 +897,40 @@ class TerrainMemory:
             self._estate[e] = _FULLY
             self._full_order.append(e)
             return 2
+        # The new ends strictly inside the edge keep the id of an old cut node at the same t
+        # (growing the same way), else get new ids; the old ones left over vanish.
         ids: list[tuple[int, int]] = []
-        kept: set[int] = set()
+        next_id = self._next_id
         for a, b in new_pairs:
-            pair_ids = []
-            for t, side in ((a, -1), (b, 1)):
-                if t == 0.0 or t == 1.0:
-                    pair_ids.append(-1)
-                    continue
-                cid = old_ids.get(t)
-                if cid is None or cuts[cid][2] != side:
-                    cid = self._next_id
-                    self._next_id += 1
-                    cuts[cid] = (e, t, side)
-                kept.add(cid)
-                pair_ids.append(cid)
-            ids.append((pair_ids[0], pair_ids[1]))
+            if a == 0.0 or a == 1.0:
+                ia = -1
+            else:
+                ia = old_ids.pop(a, -1)
+                if ia < 0 or cuts[ia][2] != -1:
+                    if ia >= 0:
+                        del cuts[ia]
+                    ia = next_id
+                    next_id += 1
+                    cuts[ia] = (e, a, -1)
+            if b == 0.0 or b == 1.0:
+                ib = -1
+            else:
+                ib = old_ids.pop(b, -1)
+                if ib < 0 or cuts[ib][2] != 1:
+                    if ib >= 0:
+                        del cuts[ib]
+                    ib = next_id
+                    next_id += 1
+                    cuts[ib] = (e, b, 1)
+            ids.append((ia, ib))
+        self._next_id = next_id
         for cid in old_ids.values():
-            if cid not in kept:
-                del cuts[cid]
+            del cuts[cid]
         self._stretch[e] = (new_pairs, tuple(ids))
         self._estate[e] = _PARTLY
         return 1
 
     # ================================================================== explored area
-
-    def _track(self, px: float, py: float, r: float) -> None:
-        if self._turn is None:
-            self._turn = (px, py)
-            self._open_radius = r
-        elif self._open_radius is None or r < self._open_radius:
-            self._open_radius = r
-        self._pos = (px, py)
-        self._radius = r
 
     def record_position(self, position: Any, radius: float | None = None) -> None:
         """A turning point of the path: the velocity changes at ``position`` (paper, figure 10).
@@ -1102,8 +1395,12 @@ class TerrainMemory:
             if rows:
                 self._caps.extend(np.array(rows))
                 changed = True
-        both = np.frombuffer(self._done, dtype=np.uint8) | np.frombuffer(other._done, np.uint8)
-        self._done[:] = both.tobytes()
+        if other._done is not None and (self._done is not None or not self._fast):
+            # A cache only (the fast update keeps none): tiles done in either are done.
+            done = self._done_tiles()
+            done[:] = (
+                np.frombuffer(done, np.uint8) | np.frombuffer(other._done, np.uint8)
+            ).tobytes()
         if changed:
             self.version += 1
         return changed
@@ -1127,7 +1424,7 @@ class TerrainMemory:
         new.__dict__.update(self.__dict__)
         new._seen = self._seen.copy()
         new._estate = self._estate.copy()
-        new._done = self._done.copy()
+        new._done = None if self._done is None else self._done.copy()
         new._stretch = dict(self._stretch)
         new._cuts = dict(self._cuts)
         for name in ("_node_order", "_node_from", "_from_pos", "_full_order"):
@@ -1139,7 +1436,7 @@ class TerrainMemory:
     def nbytes(self) -> int:
         """An honest estimate of the bytes this memory holds (arrays, containers, contents)."""
         total = sys.getsizeof(self) + sys.getsizeof(self.__dict__)
-        for arr in (self._seen, self._estate, self._done):
+        for arr in (self._seen, self._estate, self._done):  # sys.getsizeof(None) counts too
             total += sys.getsizeof(arr)
         for arr in (self._node_order, self._node_from, self._from_pos, self._full_order):
             total += sys.getsizeof(arr)
@@ -1157,6 +1454,146 @@ class TerrainMemory:
 
 
 # ---------------------------------------------------------------------- helpers
+
+
+class _NearEdges:
+    """The edges near each cell of a square lattice, for one view radius (shared, lazy).
+
+    The fast update's step 1 (see *Speed*; the paper's step 1, "find the edges inside the view
+    circle", with the grid of section 2 replaced by cells sized to the circle). Cell ``(i, j)``
+    is the closed box ``[i s, (i + 1) s] x [j s, (j + 1) s]``, ``s`` half the radius (at least an
+    eighth of a grid tile); its entry holds the records (`_edge_records`) of every edge within
+    ``r + s / sqrt(2)`` of the cell's centre (plus a margin far above rounding), by increasing
+    index: a superset of the edges that the closed view disc of a point in the box can meet, so
+    steps 2-8 over them decide exactly what the full update decides over its tiles' edges.
+    Cells are made on first use, a block of `_BLOCK` x `_BLOCK` cells at a time in one numpy
+    pass, and kept in the grid's memo, shared by every memory of the terrain.
+    """
+
+    __slots__ = (
+        "_blocks",
+        "_grid",
+        "_lists",
+        "_reach",
+        "_recs",
+        "_seg",
+        "inv_s",
+        "margin",
+        "r",
+        "s",
+    )
+
+    def __init__(self, terrain: Terrain, r: float) -> None:
+        grid = terrain.grid
+        self._grid = grid
+        self._lists = scalar_tables(terrain)
+        self.r = r
+        self.s = max(0.5 * r, min(grid.tile_w, grid.tile_h) / 8.0)
+        self.inv_s = 1.0 / self.s
+        # Within this of a cell's centre: r, half the cell's diagonal, and a margin of 1e-7 of
+        # the sizes involved, where rounding is below 1e-15 of them.
+        scale = max(1.0, terrain.width, terrain.height)
+        self.margin = 1e-7 * (r + self.s + scale)
+        self._reach = r + 0.70710679 * self.s + self.margin
+        self._recs = _edge_records(terrain)
+        self._seg = terrain.edge_segments.reshape(-1, 4)
+        self._blocks: dict[tuple[int, int], list[tuple[Any, ...]]] = {}
+
+    def cell(self, px: float, py: float) -> tuple[Any, ...]:
+        """``(x0, x1, y0, y1, records)`` of the cell whose closed box holds ``(px, py)``."""
+        s = self.s
+        i = math.floor(px * self.inv_s)
+        j = math.floor(py * self.inv_s)
+        # Rounding may put a point on a border into the next cell: step back into the box.
+        i += (px > (i + 1) * s) - (px < i * s)
+        j += (py > (j + 1) * s) - (py < j * s)
+        key = (i >> _BLOCK_BITS, j >> _BLOCK_BITS)
+        block = self._blocks.get(key)
+        if block is None:
+            block = self._blocks[key] = self._build(*key)
+        recs = block[((j & _BLOCK_MASK) << _BLOCK_BITS) | (i & _BLOCK_MASK)]
+        return (i * s, (i + 1) * s, j * s, (j + 1) * s, recs)
+
+    def _build(self, bi: int, bj: int) -> list[tuple[Any, ...]]:
+        """The records of the cells of block ``(bi, bj)``, row by row."""
+        s, reach, grid, lists = self.s, self._reach, self._grid, self._lists
+        i0, j0 = bi * _BLOCK, bj * _BLOCK
+        # Candidates: the edges of the grid tiles round the block grown by the reach (one tile
+        # more on each side against rounding), then the distance test.
+        grow = reach
+        nc, nr = grid.ncols, grid.nrows
+        c0 = min(max(math.floor((i0 * s - grow) / grid.tile_w) - 1, 0), nc - 1)
+        c1 = min(max(math.floor(((i0 + _BLOCK) * s + grow) / grid.tile_w) + 1, 0), nc - 1)
+        r0 = min(max(math.floor((j0 * s - grow) / grid.tile_h) - 1, 0), nr - 1)
+        r1 = min(max(math.floor(((j0 + _BLOCK) * s + grow) / grid.tile_h) + 1, 0), nr - 1)
+        offsets, tile_edges = lists.offsets, lists.tile_edges
+        got: set[int] = set()
+        for row in range(r0, r1 + 1):
+            k0, k1 = offsets[row * nc + c0], offsets[row * nc + c1 + 1]
+            got.update(tile_edges[k0:k1])
+        recs = self._recs
+        cand = np.array(sorted(e for e in got if recs[e] is not None), dtype=np.int64)
+        if cand.size == 0:
+            return [()] * (_BLOCK * _BLOCK)
+        seg = self._seg[cand]
+        ax, ay = seg[:, 0], seg[:, 1]
+        dx, dy = seg[:, 2] - ax, seg[:, 3] - ay
+        k = np.arange(_BLOCK, dtype=np.float64)
+        cx = np.tile((i0 + k + 0.5) * s, _BLOCK)[:, None]  # cell centres, row by row
+        cy = np.repeat((j0 + k + 0.5) * s, _BLOCK)[:, None]
+        t = np.clip(((cx - ax) * dx + (cy - ay) * dy) / (dx * dx + dy * dy), 0.0, 1.0)
+        near = np.hypot(ax + t * dx - cx, ay + t * dy - cy) <= reach
+        # Each cell's edges in index order (np.nonzero walks the rows in order).
+        rows, cols = np.nonzero(near)
+        edges = cand[cols].tolist()
+        out: list[tuple[Any, ...]] = []
+        k = 0
+        for count in np.bincount(rows, minlength=_BLOCK * _BLOCK).tolist():
+            out.append(tuple([recs[e] for e in edges[k : k + count]]) if count else ())
+            k += count
+        return out
+
+
+def _edge_records(terrain: Terrain) -> list[tuple[Any, ...] | None]:
+    """Per edge, what the fast update's steps 2-8 read of it (shared, kept in the grid's memo).
+
+    ``(xmin, xmax, ymin, ymax, e, b, ax, ay, bx, by, dx, dy, qa, ends)``: the edge's bounding
+    box, the edge (its start vertex) ``e``, its end vertex ``b``, their coordinates, ``b - a`` and
+    its squared length (the floats the full update computes), and for the local sight-line tests
+    of its ends ``ends = (x, y, convex) of the vertex before a, (x, y, convex) of the one after
+    b`` with a's and b's convexity. None for an edge of zero length (a repeated vertex), which
+    the full update skips too.
+    """
+    memo = terrain.grid.memo
+    got = memo.get("memory_edge_records")
+    if got is None:
+        lists = scalar_tables(terrain)
+        vx, vy, nxt, prv, convex = lists.vx, lists.vy, lists.nxt, lists.prv, lists.convex
+        got = []
+        for e in range(terrain.n_vertices):
+            b = nxt[e]
+            ax, ay, bx, by = vx[e], vy[e], vx[b], vy[b]
+            dx, dy = bx - ax, by - ay
+            qa = dx * dx + dy * dy
+            if qa == 0.0:
+                got.append(None)
+                continue
+            box = (min(ax, bx), max(ax, bx), min(ay, by), max(ay, by))
+            p_, n_ = prv[e], nxt[b]
+            ends = (vx[p_], vy[p_], convex[e], vx[n_], vy[n_], convex[b])
+            got.append((*box, e, b, ax, ay, bx, by, dx, dy, qa, ends))
+        memo["memory_edge_records"] = got
+    return got
+
+
+def _near_edges(terrain: Terrain, r: float) -> _NearEdges:
+    """The terrain's `_NearEdges` for view radius ``r`` (kept in its grid's memo)."""
+    memo = terrain.grid.memo
+    key = f"memory_near_edges:{r!r}"
+    got = memo.get(key)
+    if got is None:
+        got = memo[key] = _NearEdges(terrain, r)
+    return got
 
 
 def _pairs_cover(pairs: Pairs, lo: float, hi: float) -> bool:

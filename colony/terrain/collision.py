@@ -87,6 +87,7 @@ __all__ = [
     "edges_in_circle",
     "edges_in_circles",
     "is_free",
+    "kernel_tables",
     "segments_free",
     "vertices_in_circle",
     "vertices_in_circles",
@@ -212,6 +213,17 @@ def _kernel_tables(terrain: Terrain) -> np.ndarray | None:
         tables = build_kernel_tables(terrain, grid)
         grid.memo["collision_kernels"] = tables
     return tables
+
+
+def kernel_tables(terrain: Terrain) -> np.ndarray | None:
+    """The packed tables the compiled kernels read (`colony.terrain.kernels`), or None.
+
+    Built once per terrain and shared (kept in its grid's memo). A caller deciding many single
+    segments on Python floats may call ``free_kernel(ax, ay, bx, by, tables)`` itself, saving
+    `is_free`'s conversions; where that answers `UNSURE` it must ask `is_free` (the exact
+    fallback). None for a terrain without obstacles (every segment is free).
+    """
+    return _kernel_tables(terrain)
 
 
 def _build_tables(terrain: Terrain, grid: GridIndex) -> _Tables:
