@@ -580,7 +580,7 @@ class Explorer:
             # A step straight on proved blocked by a part the memory has not recorded (e.g. an
             # edge whose end in view is hidden): the path manager drives for a while.
             return True
-        version = self.memory.version
+        version = self.memory.parts_version  # the verdict depends on the known parts only
         straight_on = self._straight is not None and self._straight[0] == g and self._heading == g
         # Moving straight on towards g with nothing new learnt: p-g lies on the segment that was
         # clear, so it still is.

@@ -78,7 +78,7 @@ class KnownParts:
     next step's test can start with it, `still_blocks`), and the goal-link optimism at a cut node
     (``skip``). Candidate edges come from the grid tiles the segment touches (the paper's MBP),
     so a test costs the tiles of the segment, not the memory's size. Stretches are read from the
-    memory on demand and cached until the memory's ``version`` changes.
+    memory on demand and cached until the memory's ``parts_version`` changes.
 
     Args:
         memory: The explorer's memory.
@@ -109,9 +109,9 @@ class KnownParts:
             return self._full[e]  # the whole edge: a terrain-wide table, never invalidated
         if state == _UNEXPLORED:
             return ()
-        if mem.version != self._version:
+        if mem.parts_version != self._version:  # not at turning points: parts unchanged
             self._cache.clear()
-            self._version = mem.version
+            self._version = mem.parts_version
         got = self._cache.get(e)
         if got is None:
             got = _stretches_of(self._t, e, mem.stretches(e).tolist())

@@ -374,7 +374,11 @@ class TerrainMemory:
     Attributes:
         terrain: The terrain.
         changed: The paper's *changed* flag of the last `update`.
-        version: Incremented whenever the remembered content changes (update or merge).
+        version: Incremented whenever the remembered content changes (update or merge, and a
+            turning point: a new closed capsule).
+        parts_version: Incremented when the known obstacle parts change (nodes, stretches, edge
+            states: an update or merge that changed something), not at a turning point: what
+            the known-part tests cache keys on.
     """
 
     def __init__(
@@ -427,6 +431,7 @@ class TerrainMemory:
         self._open_radius: float | None = None
         self.changed = False
         self.version = 0
+        self.parts_version = 0
 
     # ================================================================== update (paper's steps)
 
@@ -484,6 +489,7 @@ class TerrainMemory:
         if changed:
             self.changed = True
             self.version += 1
+            self.parts_version += 1
         return changed
 
     def _rewindow(self, px: float, py: float, r: float) -> tuple[tuple[Any, ...], ...]:
@@ -1189,6 +1195,16 @@ class TerrainMemory:
         rec = self._stretch.get(int(edge))
         return np.array(rec[0] if rec else (), dtype=np.float64).reshape(-1, 2)
 
+    @property
+    def n_fully_explored(self) -> int:
+        """How many edges are fully explored."""
+        return len(self._full_order)
+
+    @property
+    def n_partly_explored(self) -> int:
+        """How many edges are partly explored."""
+        return len(self._stretch)
+
     def fully_explored_edges(self) -> np.ndarray:
         """Sorted fully explored edges."""
         return np.sort(np.array(self._full_order, dtype=np.int64))
@@ -1403,6 +1419,7 @@ class TerrainMemory:
             ).tobytes()
         if changed:
             self.version += 1
+            self.parts_version += 1
         return changed
 
     def snapshot(self) -> MemorySnapshot:

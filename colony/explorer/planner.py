@@ -474,7 +474,7 @@ class PathManager:
         """Counts that change with new structure, not when a cut node is replaced by a successor:
         memory nodes (vertex and cut), fully and partly explored edges."""
         mem = self.memory
-        return (mem.n_nodes, len(mem.fully_explored_edges()), len(mem.partly_explored_edges()))
+        return (mem.n_nodes, mem.n_fully_explored, mem.n_partly_explored)
 
     def _resumable(self, p: tuple[float, float]) -> bool:
         plan = self.plan

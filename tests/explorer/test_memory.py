@@ -532,3 +532,22 @@ def test_update_outside_view_is_fast_path(rect):
     memory = TerrainMemory(terrain)
     assert memory.update((5.0, 5.0), 3.0) is False
     assert memory.n_nodes == 0 and memory.version == 0
+
+
+def test_parts_version_moves_with_the_known_parts_only():
+    """A turning point (a new closed capsule) bumps ``version`` but not ``parts_version``; an
+    update that learns an obstacle part bumps both, and one that learns nothing neither."""
+    t = Terrain.from_polygons([[(40.0, 40.0), (60.0, 40.0), (60.0, 60.0), (40.0, 60.0)]], 100, 100)
+    mem = TerrainMemory(t)
+    mem.update((5.0, 5.0), 10.0)  # nothing in view
+    v, pv = mem.version, mem.parts_version
+    mem.record_position((5.0, 5.0))
+    mem.update((10.0, 5.0), 10.0)
+    mem.record_position((10.0, 5.0))  # a turning point: one closed capsule more
+    assert mem.version > v and mem.parts_version == pv
+    assert len(mem.capsules) == 1
+    assert mem.update((30.0, 50.0), 15.0)  # the box's left side comes into view
+    assert mem.parts_version == pv + 1 and mem.n_partly_explored + mem.n_fully_explored > 0
+    v, pv = mem.version, mem.parts_version
+    assert not mem.update((30.0, 50.0), 15.0)  # the same view again: nothing new
+    assert (mem.version, mem.parts_version) == (v, pv)
