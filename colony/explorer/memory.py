@@ -1136,7 +1136,20 @@ class TerrainMemory:
 
     def is_chain_end(self, node: int) -> bool:
         """Whether the node ends its chain: fewer than two links (every cut node does)."""
-        return len(self.links(node)) < 2
+        if node >= self._n or not self._seen[node]:
+            return True
+        # `next_link` and `prev_link` written out: the planner asks this of many vertex nodes.
+        estate, stretch = self._estate, self._stretch
+        if estate[node] != _FULLY:
+            rec = stretch.get(node)
+            if rec is None or rec[0][0][0] != 0.0:
+                return True
+        e = self._lists.prv[node]
+        if estate[e] != _FULLY:
+            rec = stretch.get(e)
+            if rec is None or rec[0][-1][1] != 1.0:
+                return True
+        return False
 
     def _forward(self, node: int) -> int | None:
         if node < self._n:

@@ -157,6 +157,7 @@ def check_invariants(
             np.testing.assert_allclose(c.position, s0 + c.t * (s1 - s0))
         else:
             assert len(links) <= 2
+        assert memory.is_chain_end(node) == (len(links) < 2)  # its written-out form
     # Chains: every node's chain is consistent with its ends.
     for node in memory.nodes().tolist()[:50]:
         chain = memory.chain(node)
