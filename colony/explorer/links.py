@@ -75,6 +75,12 @@ the order in which capsules are added, so this gives bit for bit what the former
 same update. Per update the work is (new capsules) x (nearby candidates) x (capsules near each),
 whatever the terrain's size. Covered cut-node pairs then pass test (a) before they become links.
 
+Shortcut (exact): a candidate whose segment one capsule alone spans (its interval reaches from
+``TOL`` to ``1 - TOL``) is covered whatever the other capsules give, since that interval joins
+the first run; so the walk is skipped for a candidate that the capsule which found it (a new one)
+spans, and `end_links` first tries the open capsule and the capsules holding its point (a
+capsule is convex: the common case of a node seen from where the explorer stands).
+
 Storage (compact, per explorer)
 ===============================
 
@@ -106,8 +112,11 @@ Lengths that are not stored are recomputed with `colony.terrain.pair_index.math_
 looked up without per-node dicts: a vertex through the terrain's shared point map, a trail node
 through the capsule grid (its point is a capsule end there). `graph` and `nx_graph` build a
 networkx graph on demand; the planner's search (`LinkGraph.shortest_through`) runs over the bits
-and a CSR of the other links built for the call. Terrain-wide tables (TPN, TPI, the pair index)
-and scratch stamps are shared by every explorer and not counted (`nbytes`).
+and a CSR of the other links built for the call (not kept: it would cost about 0.9 MiB per
+forager at the budget's size, and the links change between most searches); its per-node state
+is shared scratch reset per node as the search reaches it (stamps), so the search itself costs
+what it visits, not the terrain's vertex count. Terrain-wide tables (TPN, TPI, the pair index) and
+scratch are shared by every explorer and not counted (`nbytes`).
 """
 
 from __future__ import annotations
@@ -683,6 +692,11 @@ def _find_covered(
     cq = np.empty(64, dtype=np.int64)
     cs = np.empty(64, dtype=np.int64)
     ncq = 0
+    # Per candidate: whether one trigger capsule alone spans ``[tol, 1 - tol]`` of its segment.
+    # Then it is covered and its walk is skipped: that interval joins the first run whatever
+    # the other capsules give (`_seg_covered`; intervals lie in [0, 1]).
+    vspan = np.zeros(64, dtype=np.uint8)
+    cspan = np.zeros(64, dtype=np.uint8)
     # The new vertices' pairs: TPN rows, and the live cut nodes whose column holds them.
     for q in range(new_verts.shape[0]):
         v = new_verts[q]
@@ -691,8 +705,9 @@ def _find_covered(
             if vflags[indices[e]] & 1 and ptake[p] != take and not _bit(bits, p):
                 if _in_sorted(failed, 0, failed.shape[0], p) < 0:
                     ptake[p] = take
-                    vv = _grow1(vv, nvv)
+                    vv, vspan = _grow1(vv, nvv), _grow1(vspan, nvv)
                     vv[nvv] = p
+                    vspan[nvv] = 0
                     nvv += 1
         for s in range(n_cut):
             e = cut_edge[s]
@@ -701,8 +716,9 @@ def _find_covered(
             w = cut_off[s] + idx - lo
             if idx >= 0 and pool[w] == 0 and mark[w] == 0:
                 mark[w] = 1
-                cq, cs = _grow1(cq, ncq), _grow1(cs, ncq)
+                cq, cs, cspan = _grow1(cq, ncq), _grow1(cs, ncq), _grow1(cspan, ncq)
                 cq[ncq], cs[ncq] = w, s
+                cspan[ncq] = 0
                 ncq += 1
     # The new cut nodes' pairs: their columns' seen vertices.
     for q in range(new_cuts.shape[0]):
@@ -713,8 +729,9 @@ def _find_covered(
             w = cut_off[s] + idx - lo
             if vflags[edge_vertices[idx]] & 1 and pool[w] == 0 and mark[w] == 0:
                 mark[w] = 1
-                cq, cs = _grow1(cq, ncq), _grow1(cs, ncq)
+                cq, cs, cspan = _grow1(cq, ncq), _grow1(cs, ncq), _grow1(cspan, ncq)
                 cq[ncq], cs[ncq] = w, s
+                cspan[ncq] = 0
                 ncq += 1
     # The pending pairs each trigger capsule meets.
     n_closed = n_caps - trig_lo
@@ -748,8 +765,9 @@ def _find_covered(
                     n_pairs += 1
                     if hi > lo:
                         ptake[p] = take
-                        vv = _grow1(vv, nvv)
+                        vv, vspan = _grow1(vv, nvv), _grow1(vspan, nvv)
                         vv[nvv] = p
+                        vspan[nvv] = lo <= tol and hi >= 1.0 - tol
                         nvv += 1
         for s in range(n_cut):
             e = cut_edge[s]
@@ -780,8 +798,9 @@ def _find_covered(
                 n_pairs += 1
                 if hi2 > lo2:
                     mark[w] = 1
-                    cq, cs = _grow1(cq, ncq), _grow1(cs, ncq)
+                    cq, cs, cspan = _grow1(cq, ncq), _grow1(cs, ncq), _grow1(cspan, ncq)
                     cq[ncq], cs[ncq] = w, s
+                    cspan[ncq] = lo2 <= tol and hi2 >= 1.0 - tol
                     ncq += 1
     # Test (b) from scratch for every candidate (vertex pairs i -> j, cut pairs vertex -> cut).
     buf_lo = np.empty(n_caps + 1)
@@ -790,6 +809,10 @@ def _find_covered(
     m_vv = 0
     for q in range(nvv):
         p = vv[q]
+        if vspan[q]:
+            out_vv[m_vv] = p
+            m_vv += 1
+            continue
         i, j = pairs[p, 0], pairs[p, 1]
         t += 1
         cov, k = _seg_covered(
@@ -819,6 +842,10 @@ def _find_covered(
     for q in range(ncq):
         w, s = cq[q], cs[q]
         u = edge_vertices[edge_indptr[cut_edge[s]] + w - cut_off[s]]
+        if cspan[q]:
+            out_q[m_c], out_s[m_c], out_u[m_c] = w, s, u
+            m_c += 1
+            continue
         t += 1
         cov, k = _seg_covered(
             vx[u],
@@ -941,6 +968,10 @@ def _end_candidates(
         ids[first:m] = ids[first:m][order]
         xs[first:m] = xs[first:m][order]
         ys[first:m] = ys[first:m][order]
+    # The capsules holding the point: a segment from it lying in one of them (a capsule is
+    # convex) is covered, and so is one whose interval in any single capsule spans
+    # ``[tol, 1 - tol]``, since that interval joins the first run (`_seg_covered`).
+    here = _caps_holding(px, py, caps, n_caps, g)
     buf_lo = np.empty(n_caps + 1)
     buf_hi = np.empty(n_caps + 1)
     keep = 0
@@ -948,15 +979,52 @@ def _end_candidates(
     for q in range(m):
         if skip.shape[0] and _in_sorted(skip, 0, skip.shape[0], ids[q]) >= 0:
             continue
-        t += 1
-        cov, _ = _seg_covered(
-            px, py, xs[q], ys[q], caps, n_caps, oc, has_oc, g, stamp, t, tol, buf_lo, buf_hi
-        )
+        qx, qy = xs[q], ys[q]
+        cov = False
+        if has_oc:
+            lo, hi = _pair(px, py, qx, qy, oc[0], oc[1], oc[2], oc[3], oc[4])
+            cov = lo <= tol and hi >= 1.0 - tol
+        for i in range(here.shape[0]):
+            if cov:
+                break
+            c = here[i]
+            lo, hi = _pair(
+                px, py, qx, qy, caps[c, 0], caps[c, 1], caps[c, 2], caps[c, 3], caps[c, 4]
+            )
+            cov = lo <= tol and hi >= 1.0 - tol
+        if not cov:  # the walk over every capsule (the same answer when one capsule spans it)
+            t += 1
+            cov, _ = _seg_covered(
+                px, py, qx, qy, caps, n_caps, oc, has_oc, g, stamp, t, tol, buf_lo, buf_hi
+            )
         if cov:
             ids[keep], xs[keep], ys[keep] = ids[q], xs[q], ys[q]
             keep += 1
     gen[0] = t
     return ids[:keep], xs[:keep], ys[:keep]
+
+
+@njit
+def _caps_holding(px, py, caps, limit, g):  # pragma: no cover - compiled
+    """Capsules ``< limit`` holding the point ``(px, py)`` (within their radius of the spine;
+    a shortlist for `_end_candidates`, whose answers do not depend on it)."""
+    glo, ghi, gnx = g[1], g[2], g[3]
+    out = np.empty(8, dtype=np.int64)
+    m = 0
+    r = _cell_runs(px, py, g)
+    while r >= 0:
+        for k in range(glo[r], min(ghi[r] + 1, limit)):
+            x0, y0, x1, y1, rr = caps[k, 0], caps[k, 1], caps[k, 2], caps[k, 3], caps[k, 4]
+            ux, uy = x1 - x0, y1 - y0
+            uu = ux * ux + uy * uy
+            s = 0.0 if uu == 0.0 else min(max(((px - x0) * ux + (py - y0) * uy) / uu, 0.0), 1.0)
+            ex, ey = px - (x0 + s * ux), py - (y0 + s * uy)
+            if ex * ex + ey * ey <= rr * rr:
+                out = _grow1(out, m)
+                out[m] = k
+                m += 1
+        r = gnx[r]
+    return out[:m]
 
 
 @njit
@@ -2073,12 +2141,24 @@ class LinkGraph:
         """Covered candidates become links; cut-node pairs first pass test (a)."""
         pi = self._pi
         assert pi is not None
-        bits = self._bits
-        for p, (i, j), d in zip(
-            *(x.tolist() for x in (vv, pi.pairs[vv], pi.lengths[vv])), strict=True
-        ):
-            if not bits[p >> 3] & (1 << (p & 7)):
-                self._add_link(i, j, d, pair=p, fresh=j not in self._extra.get(i, ()))
+        bits, vflag, extra = self._bits, self._vflag, self._extra
+        added = 0
+        # `_add_link(i, j, lengths[p], pair=p)` inlined (why: a dozen per update): the length is
+        # the implied one, so the link is the pair's bit unless it is a link already.
+        for p, (i, j) in zip(vv.tolist(), pi.pairs[vv].tolist(), strict=True):
+            if bits[p >> 3] & (1 << (p & 7)):
+                continue
+            row = extra.get(i)
+            if row is not None and j in row:
+                continue  # linked already, in the dict
+            bits[p >> 3] |= 1 << (p & 7)
+            added += 1
+            for u in (i, j):
+                if not vflag[u] & _IN_GRAPH:
+                    vflag[u] |= _IN_GRAPH
+                    self._n_in_graph += 1
+        self._n_links += added
+        self.stats["links"] += added
         if not len(cq):
             return
         order = np.argsort(cq, kind="stable")
@@ -2225,8 +2305,8 @@ class LinkGraph:
         ``goal_links`` that are nodes, ``direct`` a start-goal link), step for step, so it
         returns the same length; among equally short paths it may pick another (the order in
         which a node's links are looked at differs). It runs over the link bits and a CSR of the
-        other links made for the call (`_bidirectional`); nothing is added to the graph, except
-        that, as with networkx, a start link's end that was not a node becomes one.
+        other links made for the call (`_bidirectional`); nothing is added to the graph,
+        except that, as with networkx, a start link's end that was not a node becomes one.
 
         Returns:
             ``(length, nodes)`` with ``nodes`` from `START` to `GOAL`, or ``(inf, [])``.
@@ -2244,25 +2324,29 @@ class LinkGraph:
         goal = [(u, w) for u, w in goal_links.items() if self.has_node(u)]
         dyn_counts, dyn_nbr, dyn_w = self._other_links()
         base = len(dyn_counts) - 1
+        n_trail = len(self._trail_ref)
+        ids = self._cut_id
         extra: dict[Any, int] = {}
-        for u in [*start_links, *(u for u, _ in goal)]:
-            if self._compact(u) < 0 and u not in extra:
+
+        def ix(u: Any) -> int:  # `_compact`, inlined for the common ids, else an extra id
+            if isinstance(u, int):
+                if 0 <= u < n:
+                    return u
+                if -1 - n_trail < u < 0:
+                    return n - 1 - u
+            c = self._compact(u)
+            if c >= 0:
+                return c
+            if u not in extra:
                 extra[u] = base + len(extra)
+            return extra[u]
+
+        s_nodes = np.array([ix(u) for u in start_links], dtype=np.int64)
+        s_w = np.array(list(start_links.values()), dtype=np.float64)
+        g_nodes = np.array([ix(u) for u, _ in goal], dtype=np.int64)
+        g_w = np.array([w for _, w in goal], dtype=np.float64)
         k = len(extra)
         s_idx, g_idx = base + k, base + k + 1
-        total = base + k + 2
-
-        def ix(u: Any) -> int:
-            c = self._compact(u)
-            return c if c >= 0 else extra[u]
-
-        counts = np.empty(total + 1, dtype=np.int64)
-        counts[: len(dyn_counts)] = dyn_counts
-        counts[len(dyn_counts) :] = dyn_counts[-1]  # the other nodes have no such links
-        s_nodes = np.array([ix(u) for u in start_links], dtype=np.int64)
-        s_w = np.array([float(w) for w in start_links.values()], dtype=np.float64)
-        g_nodes = np.array([ix(u) for u, _ in goal], dtype=np.int64)
-        g_w = np.array([float(w) for _, w in goal], dtype=np.float64)
         pi = self._pi
         if self._bits and pi is not None:
             indptr, indices = pi.indptr, pi.indices
@@ -2279,7 +2363,7 @@ class LinkGraph:
             entry_pair,
             lengths,
             bits,
-            counts,
+            dyn_counts,
             dyn_nbr,
             dyn_w,
             s_nodes,
@@ -2289,13 +2373,12 @@ class LinkGraph:
             math.nan if direct is None else float(direct),
             s_idx,
             g_idx,
+            _dijkstra_scratch(g_idx + 1),
         )
         if path.size == 0:
             return math.inf, []
         back = {i: u for u, i in extra.items()}
         back[s_idx], back[g_idx] = START, GOAL
-        n_trail = len(self._trail_ref)
-        ids = list(self._cut_id)
 
         def node(i: int) -> Any:
             if i < n:
@@ -2344,6 +2427,45 @@ def _deep_size(roots: list[Any], skip: set[int]) -> int:
         elif hasattr(obj, "__dict__") and not callable(obj):
             stack.append(vars(obj))
     return total
+
+
+@njit
+def _touch(i, stamp, st, to_s, to_g, seen, done, pred):  # pragma: no cover - compiled
+    """Reset node ``i``'s search state unless this search (``stamp``) already did."""
+    if st[i] != stamp:
+        st[i] = stamp
+        to_s[i] = np.inf
+        to_g[i] = np.inf
+        seen[0, i] = np.inf
+        seen[1, i] = np.inf
+        done[0, i] = False
+        done[1, i] = False
+        pred[0, i] = -1
+        pred[1, i] = -1
+
+
+# Per-node state of `_bidirectional`, shared by every link graph (no state between calls; see
+# `_touch`): grown, never shrunk, so a search allocates nothing of the graph's size.
+_DIJKSTRA: list[tuple[np.ndarray, ...]] = []
+
+
+def _dijkstra_scratch(size: int) -> tuple[np.ndarray, ...]:
+    """`_bidirectional`'s scratch with room for ``size`` nodes."""
+    if not _DIJKSTRA or _DIJKSTRA[0][2].shape[0] < size:
+        cap = max(size, 2 * _DIJKSTRA[0][2].shape[0] if _DIJKSTRA else 1024)
+        gen = _DIJKSTRA[0][1] if _DIJKSTRA else np.zeros(1, dtype=np.int64)
+        _DIJKSTRA[:] = [
+            (
+                np.zeros(cap, dtype=np.int64),  # stamps: 0 is never a search's
+                gen,
+                np.empty(cap),
+                np.empty(cap),
+                np.empty((2, cap)),
+                np.empty((2, cap), dtype=np.bool_),
+                np.empty((2, cap), dtype=np.int64),
+            )
+        ]
+    return _DIJKSTRA[0]
 
 
 @njit
@@ -2405,6 +2527,7 @@ def _bidirectional(
     direct,
     s_idx,
     g_idx,
+    scratch,
 ):  # pragma: no cover - compiled
     """``networkx.bidirectional_dijkstra`` from ``s_idx`` to ``g_idx``, over compact ids.
 
@@ -2412,23 +2535,30 @@ def _bidirectional(
     CSR; then START and GOAL when it is linked to them (``s_nodes``, ``g_nodes``); START's and
     GOAL's links are those lists (and ``direct`` between them unless NaN). The control flow is
     networkx's: alternate directions, a shared push counter breaking ties in the heaps, stop when
-    a node is settled from both sides; the best meeting seen so far is the answer.
+    a node is settled from both sides; the best meeting seen so far is the answer. Nodes from
+    ``dyn_ptr.shape[0] - 1`` on have no CSR row (the extra ids, START and GOAL).
+
+    ``scratch`` (`_dijkstra_scratch`, at least ``g_idx + 1`` long) holds the per-node state; a
+    node's entries are reset when the search first reaches it (its stamp is not this call's),
+    so a search costs what it visits, not the number of nodes (the terrain's vertices).
 
     Returns:
         ``(length, path)``: the path as compact ids from START to GOAL (empty: none).
     """
-    total = g_idx + 1
+    st, gen, to_s, to_g, seen, done, pred = scratch
+    stamp = gen[0] + 1
+    gen[0] = stamp
     inf = np.inf
-    to_s = np.full(total, inf)
-    to_g = np.full(total, inf)
+    n_rows = dyn_ptr.shape[0] - 1
+    _touch(s_idx, stamp, st, to_s, to_g, seen, done, pred)
+    _touch(g_idx, stamp, st, to_s, to_g, seen, done, pred)
     for q in range(s_nodes.shape[0]):
+        _touch(s_nodes[q], stamp, st, to_s, to_g, seen, done, pred)
         to_s[s_nodes[q]] = s_w[q]
     for q in range(g_nodes.shape[0]):
+        _touch(g_nodes[q], stamp, st, to_s, to_g, seen, done, pred)
         to_g[g_nodes[q]] = g_w[q]
     has_direct = not np.isnan(direct)
-    seen = np.full((2, total), inf)
-    done = np.zeros((2, total), dtype=np.bool_)
-    pred = np.full((2, total), -1, dtype=np.int64)
     hd0 = np.empty(64, dtype=np.float64)
     hc0 = np.empty(64, dtype=np.int64)
     hn0 = np.empty(64, dtype=np.int64)
@@ -2486,7 +2616,9 @@ def _bidirectional(
                 wt[m] = direct
                 m += 1
         else:
-            need = dyn_ptr[v + 1] - dyn_ptr[v] + 2
+            row_lo = dyn_ptr[v] if v < n_rows else 0
+            row_hi = dyn_ptr[v + 1] if v < n_rows else 0
+            need = row_hi - row_lo + 2
             if v < n:
                 need += indptr[v + 1] - indptr[v]
             if nb.shape[0] < need:
@@ -2499,7 +2631,7 @@ def _bidirectional(
                         nb[m] = indices[e]
                         wt[m] = lengths[p]
                         m += 1
-            for e in range(dyn_ptr[v], dyn_ptr[v + 1]):
+            for e in range(row_lo, row_hi):
                 nb[m] = dyn_nbr[e]
                 wt[m] = dyn_w[e]
                 m += 1
@@ -2514,6 +2646,7 @@ def _bidirectional(
         for q in range(m):
             w = nb[q]
             vw = dist + wt[q]
+            _touch(w, stamp, st, to_s, to_g, seen, done, pred)
             if done[direction, w]:
                 continue  # (networkx raises here on a negative weight; lengths are not)
             if vw < seen[direction, w]:

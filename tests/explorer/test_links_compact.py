@@ -49,6 +49,17 @@ class _Mirror(LinkGraph):
             self.ref.add_edge(a, b, weight=float(length))
         super()._add_link(a, b, length, capsule, **hints)
 
+    def _promote(self, vv, cq, cs, cu) -> None:
+        # Covered vertex pairs become bits without `_add_link` (inlined there): mirror them.
+        before = bytes(self._bits)
+        super()._promote(vv, cq, cs, cu)
+        pi = self._pi
+        for p in vv.tolist():
+            if not before[p >> 3] & (1 << (p & 7)) and self._bits[p >> 3] & (1 << (p & 7)):
+                i, j = pi.pairs[p].tolist()
+                if not self.ref.has_edge(i, j):
+                    self.ref.add_edge(i, j, weight=float(pi.lengths[p]))
+
     def _remove_link(self, a: int, b: int) -> None:
         if self.ref.has_edge(a, b):
             self.ref.remove_edge(a, b)
