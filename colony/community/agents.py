@@ -117,6 +117,11 @@ class Forager(mesa.Agent):
         self._pickup: tuple[int, int, float, float, float, int] | None = None
         self._trip_patch = -1
         self._true_return = math.nan
+        # The `known` dict in which `_choose_food` last found nothing to go for (None: since
+        # changed). Exploring foragers ask every step; the answer can change only when `known`
+        # changes (a sighting, a pickup, or a new dict from sharing) or a patch leaves
+        # `unreachable` (on a sighting), so until then the scan is skipped.
+        self._nothing_in: dict[int, Sighting] | None = None
         # A strategy may offer its position as a tuple (``xy``): cheaper than a fresh array.
         self._has_xy = hasattr(navigator, "xy")
         self._xy = self._where()
@@ -188,6 +193,7 @@ class Forager(mesa.Agent):
         food = model.food
         seen = food.visible_from(model.terrain, self._xy, model.view_radius)
         if seen:
+            self._nothing_in = None
             step = model.steps
             for i in seen:
                 self.known[i] = Sighting(food[i].quantity, step)
@@ -202,7 +208,10 @@ class Forager(mesa.Agent):
         status = self.navigator.status
         state = self.state
         if state is _EXPLORE:
-            if self._choose_food() is None and status is _EXPLORED:
+            if self._nothing_in is self.known:  # `_choose_food` would find nothing again
+                if status is _EXPLORED:
+                    self._go_home()
+            elif self._choose_food() is None and status is _EXPLORED:
                 self._go_home()
         elif state is _GO_TO_FOOD:
             assert self.target is not None
@@ -226,6 +235,7 @@ class Forager(mesa.Agent):
         unreachable = self.unreachable
         wanted = [i for i, s in self.known.items() if s.quantity > 0 and i not in unreachable]
         if not wanted:  # the usual case while exploring: nothing to sort, nothing to try
+            self._nothing_in = self.known
             return None
         food = self.model.food
         p = self._xy  # the navigator's position (it has not moved since `_xy` was taken)
@@ -264,6 +274,7 @@ class Forager(mesa.Agent):
         patch = self.model.food[self.target]
         got = patch.take(self.capacity)
         self.known[self.target] = Sighting(patch.quantity, self.model.steps)
+        self._nothing_in = None
         if got == 0:
             self._retarget()
             return

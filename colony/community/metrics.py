@@ -16,8 +16,13 @@ sharing an end point and a radius), each chain is one ``LineString.buffer`` (the
 capsules of a polyline of one radius is its buffer). Chains lying wholly inside the union already
 (most of them once foragers walk known ground: 81 % on valley.toml) are dropped by one prepared
 ``contains`` test instead of being united; uniting them would change the union only by rounding
-(coverage equal to within an ulp or so). The union is intersected with the free
-space (rectangle minus obstacles) to measure it. Buffers approximate each disc by a polygon of
+(coverage equal to within an ulp or so); a chain whose bounding box (widened by its radius)
+lies in the union is dropped before its buffer is even made. The explored free area is the
+union's area inside the terrain's rectangle (a rectangle clip) less its area inside each obstacle
+part (the obstacles within the rectangle, as disjoint polygons), each part's share measured again
+only when a united piece meets its bounding box: exact in real arithmetic, equal to intersecting
+the union with the whole free space up to rounding (about 1e-15), at a cost that does not grow
+with the number of obstacles. Buffers approximate each disc by a polygon of
 ``4 * quad_segs`` sides (default 32), so coverage is low by at most about 0.6 % of the explored
 area. The model updates it every ``coverage_every`` steps and at the end (reporting the last
 value in between).
@@ -119,6 +124,27 @@ def _chains(rows: np.ndarray, starts: Any = ()) -> tuple[np.ndarray, np.ndarray]
     return np.concatenate([[0], breaks]), np.concatenate([breaks, [n]]) - 1
 
 
+def _chain_boxes(rows: np.ndarray, first: np.ndarray, last: np.ndarray) -> np.ndarray:
+    """Each chain's bounding box widened by its radius and a margin far above rounding: a box
+    holding the chain's buffer (whose vertices lie on the radius)."""
+    lo = np.minimum.reduceat(np.minimum(rows[:, 0:2], rows[:, 2:4]), first, axis=0)
+    hi = np.maximum.reduceat(np.maximum(rows[:, 0:2], rows[:, 2:4]), first, axis=0)
+    scale = max(float(np.abs(rows[:, 0:4]).max()), 1.0)
+    reach = (rows[first, 4] * (1 + 1e-9) + 1e-9 * scale)[:, None]
+    lo, hi = lo - reach, hi + reach
+    return shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1])
+
+
+def _keep_chains(
+    rows: np.ndarray, first: np.ndarray, last: np.ndarray, keep: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The rows of the kept chains, with their chains' first and last rows renumbered."""
+    lengths = (last - first + 1)[keep]
+    rows = rows[np.repeat(keep, last - first + 1)]
+    ends = np.cumsum(lengths)
+    return rows, ends - lengths, ends - 1
+
+
 def _buffers(rows: np.ndarray, first: np.ndarray, last: np.ndarray, quad_segs: int) -> np.ndarray:
     """The buffer of each chain (a polyline through its rows' ends; a point when it is one).
 
@@ -161,6 +187,20 @@ class CoverageTracker:
         self._seen: set[tuple[float, ...]] = set()
         self._union: Any = None
         self.value = 0.0
+        # The explored free area is measured as the union's area in the rectangle less its area
+        # in each obstacle part (obstacles within the rectangle, split into disjoint polygons):
+        # exact in real arithmetic, and a part's share changes only where a united piece meets
+        # its bounding box, so only those parts are measured again (cost flat in the terrain's
+        # size, where intersecting the union with the whole free space grows with it).
+        self._rect = (0.0, 0.0, float(terrain.width), float(terrain.height))
+        blocked = rect.intersection(obstacles) if obstacles is not None else None
+        parts = shapely.get_parts(blocked) if blocked is not None else np.empty(0, dtype=object)
+        self._parts = parts[shapely.area(parts) > 0] if len(parts) else parts
+        self._part_boxes = shapely.bounds(self._parts).reshape(-1, 4)
+        self._part_tree = shapely.STRtree(self._parts)
+        self._part_area = np.zeros(len(self._parts))  # the union's area in each part
+        self._stale: set[int] = set()  # parts to measure again
+        self._united = False
 
     def add(self, capsules: np.ndarray, extra: list[np.ndarray] | None = None) -> None:
         """Unite capsule rows ``(k, 5)`` (those already united are skipped).
@@ -192,6 +232,15 @@ class CoverageTracker:
             return
         rows = np.array(fresh, dtype=np.float64)
         first, last = _chains(rows, starts)
+        if self._union is not None:
+            shapely.prepare(self._union)
+            # A chain whose bounding box (a hair wider than its buffer's) lies in the union lies
+            # in it too: no buffer made for it (a buffer costs far more than a box test).
+            inside = shapely.contains(self._union, _chain_boxes(rows, first, last))
+            if inside.all():
+                return
+            if inside.any():
+                rows, first, last = _keep_chains(rows, first, last, ~inside)
         pieces = _buffers(rows, first, last, self.quad_segs)
         if self._union is not None:
             # Most pieces lie wholly inside the union already (foragers walking known ground):
@@ -202,11 +251,24 @@ class CoverageTracker:
                 return
         new = shapely.union_all(pieces)
         self._union = new if self._union is None else self._union.union(new)
+        self._united = True
+        if len(self._parts):
+            self._stale.update(self._part_tree.query(pieces)[1].tolist())
 
     def measure(self) -> float:
         """Coverage now: explored free area over free area (also stored in ``value``)."""
-        if self._union is not None and self.free_area > 0:
-            measured = float(self._union.intersection(self.free).area / self.free_area)
+        if self._united and self.free_area > 0:
+            union = self._union
+            for i in sorted(self._stale):
+                near = shapely.clip_by_rect(union, *self._part_boxes[i].tolist())
+                try:
+                    self._part_area[i] = near.intersection(self._parts[i]).area
+                except shapely.errors.GEOSException:  # a rectangle clip need not be valid
+                    self._part_area[i] = union.intersection(self._parts[i]).area
+            self._stale.clear()
+            inside = float(shapely.clip_by_rect(union, *self._rect).area)
+            measured = (inside - math.fsum(self._part_area.tolist())) / self.free_area
+            self._united = False
             # The union only grows; shapely's rounding may shrink its area by an ulp or so.
             self.value = min(1.0, max(self.value, measured))
         return self.value

@@ -63,7 +63,7 @@ from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from colony.geometry.capsule import points_in_capsules
+from colony.geometry.jit import njit
 
 if TYPE_CHECKING:
     from colony.explorer.memory import TerrainMemory
@@ -802,6 +802,10 @@ def _relocate(explorer: Any, p: Point) -> None:
 _STATUS_OF: dict[Any, Status] = {}
 
 
+_REACHED = Status.REACHED
+_UNREACHABLE = Status.UNREACHABLE
+
+
 def _status_of(status: Any) -> Status:
     """Translate the explorer's status enum to `Status` (by name; cached, asked every step)."""
     got = _STATUS_OF.get(status)
@@ -811,29 +815,76 @@ def _status_of(status: Any) -> Status:
     return got
 
 
-def _first_uncovered(points: np.ndarray, capsules: np.ndarray) -> int | None:
+def _first_uncovered(
+    points: np.ndarray, capsules: np.ndarray, extra: np.ndarray | None = None
+) -> int | None:
     """The first of ``points`` outside every capsule, or None: `TerrainMemory.covers_points`
     (`points_in_capsules` on the memory's capsules), asked point by point, in order.
 
-    The exact test costs per point-capsule pair, and it is asked for the draws nearest first, of
-    which the first or second is usually fresh: so a point is tested only against the capsules
-    whose bounding box, widened by the radius and a margin far above rounding, holds it (the
-    others cannot cover it), and a point that no box holds is fresh without a test.
+    Asked for the draws nearest first, of which the first or second is usually fresh, against
+    all the memory's capsules: one compiled pass (`_first_fresh`) that stops at the first fresh
+    point and tests a point only against the capsules whose bounding box, widened by the radius
+    and a margin far above rounding, holds it (the others cannot cover it).
+
+    Args:
+        points: ``(m, 2)`` points, in the order asked.
+        capsules: ``(k, 5)`` capsules.
+        extra: More capsules ``(j, 5)`` (the open one), so that the closed ones, a view of the
+            memory's store, need not be copied to join them.
     """
     if len(points) == 0:
         return None
-    if len(capsules) == 0:
+    caps = np.ascontiguousarray(capsules, dtype=np.float64).reshape(-1, 5)
+    more = np.ascontiguousarray(extra if extra is not None else _NO_CAPS, dtype=np.float64)
+    if len(caps) == 0 and len(more) == 0:
         return 0
-    a, b = capsules[:, 0:2], capsules[:, 2:4]
-    scale = max(float(np.abs(capsules).max()), float(np.abs(points).max()), 1.0)
-    reach = (capsules[:, 4] + 1e-9 * scale)[:, None]
-    lo = (np.minimum(a, b) - reach).T
-    hi = (np.maximum(a, b) + reach).T
-    for j, (x, y) in enumerate(points.tolist()):
-        boxes = np.flatnonzero((lo[0] <= x) & (x <= hi[0]) & (lo[1] <= y) & (y <= hi[1]))
-        if len(boxes) == 0 or not points_in_capsules(points[j : j + 1], capsules[boxes])[0]:
+    j = _first_fresh(np.ascontiguousarray(points, dtype=np.float64), caps, more.reshape(-1, 5))
+    return None if j < 0 else int(j)
+
+
+_NO_CAPS = np.zeros((0, 5))
+
+
+@njit
+def _covers(caps: np.ndarray, x: float, y: float) -> bool:  # pragma: no cover
+    """Whether a capsule covers ``(x, y)``: `point_capsule_distance`'s arithmetic, operation for
+    operation (the projection clipped to the segment, a zero-length segment's at its start; the
+    distance by ``sqrt``), so a point on a rim gets the verdict `points_in_capsules` gives."""
+    for k in range(caps.shape[0]):
+        ax = caps[k, 0]
+        ay = caps[k, 1]
+        bx = caps[k, 2]
+        by = caps[k, 3]
+        r = caps[k, 4]
+        # Far above the rounding of the exact test, which is relative to these coordinates.
+        size = max(1.0, abs(ax), abs(ay), abs(bx), abs(by), abs(x), abs(y))
+        reach = r * (1.0 + 1e-9) + 1e-9 * size
+        if x < min(ax, bx) - reach or x > max(ax, bx) + reach:
+            continue
+        if y < min(ay, by) - reach or y > max(ay, by) + reach:
+            continue
+        dx = bx - ax
+        dy = by - ay
+        dd = dx * dx + dy * dy
+        t = (x - ax) * dx + (y - ay) * dy
+        t = t / dd if dd > 0 else 0.0
+        t = min(max(t, 0.0), 1.0)
+        ex = x - (ax + t * dx)
+        ey = y - (ay + t * dy)
+        if math.sqrt(ex * ex + ey * ey) <= r:
+            return True
+    return False
+
+
+@njit
+def _first_fresh(points: np.ndarray, caps: np.ndarray, more: np.ndarray) -> int:  # pragma: no cover
+    """Index of the first point in no capsule of either array, or -1 (`_first_uncovered`)."""
+    for j in range(points.shape[0]):
+        x = points[j, 0]
+        y = points[j, 1]
+        if not _covers(caps, x, y) and not _covers(more, x, y):
             return j
-    return None
+    return -1
 
 
 class ExplorerStrategy:
@@ -942,7 +993,10 @@ class ExplorerStrategy:
         free = np.flatnonzero(~self.terrain.contains_points(points))
         near = np.hypot(*(points[free] - self._x.position).T)
         order = free[np.argsort(near, kind="stable")]
-        first = _first_uncovered(points[order], self.memory.all_capsules())
+        memory = self.memory
+        open_capsule = memory.open_capsule  # tested apart: no copy of all the closed ones
+        extra = None if open_capsule is None else open_capsule[None, :]
+        first = _first_uncovered(points[order], memory.capsules, extra)
         if first is not None:
             goal = points[order[first]]
             self._x.go_to((float(goal[0]), float(goal[1])))
@@ -958,8 +1012,10 @@ class ExplorerStrategy:
     def step(self) -> np.ndarray:
         """Delegate; while roaming, a goal reached or given up is replaced by a new one."""
         velocity = np.asarray(self._x.step(), dtype=np.float64)
-        if self._roaming and self.status in (Status.REACHED, Status.UNREACHABLE):
-            self._next_goal()
+        if self._roaming:
+            status = self.status
+            if status is _REACHED or status is _UNREACHABLE:  # members: no lookups on the class
+                self._next_goal()
         return velocity
 
     def share_map(self, other: Strategy) -> bool:

@@ -17,7 +17,13 @@ import shapely
 from shapely.geometry import LineString, Point
 
 from colony.community.food import FoodSupply
-from colony.community.metrics import CoverageTracker, _buffers, _chains
+from colony.community.metrics import (
+    CoverageTracker,
+    _buffers,
+    _chain_boxes,
+    _chains,
+    _keep_chains,
+)
 from colony.community.model import ColonyModel, make_terrain
 from colony.community.strategies import (
     ExplorerStrategy,
@@ -230,6 +236,60 @@ def test_the_coverage_union_is_the_union_of_every_piece():
     assert tracker.measure() > 0
 
 
+@pytest.mark.parametrize("seed", [11, 12, 13])
+def test_coverage_by_parts_is_the_free_part_of_the_union(terrain, seed):
+    """Measured as the union's area in the rectangle less its area in each obstacle part (only
+    parts near united pieces measured again): the coverage of the plain way (the union
+    intersected with the whole free space), up to rounding, update by update; with pieces
+    reaching out of the terrain and across obstacles."""
+    rng = np.random.default_rng(seed)
+    tracker = CoverageTracker(terrain)
+    assert tracker.measure() == 0.0
+    for _ in range(12):
+        groups = random_groups(rng, 6)
+        # Stretch the 300-square rows over the 400-square terrain and a little beyond it.
+        groups = [
+            (caps * [1.45, 1.45, 1.45, 1.45, 1.0] - [20, 20, 20, 20, 0], o) for caps, o in groups
+        ]
+        tracker.add_groups(groups)
+        if tracker.explored is None:
+            continue
+        want = tracker.explored.intersection(tracker.free).area / tracker.free_area
+        assert tracker.measure() == pytest.approx(want, rel=1e-12, abs=1e-14)
+        assert tracker.measure() == tracker.value  # nothing new: the same value
+    assert len(tracker._parts) > 1 and tracker.value > 0.05
+
+
+def test_chain_boxes_hold_the_buffers_and_kept_chains_are_the_same_chains():
+    """The box pre-test is sound: each chain's box holds its buffer (shapely's ``contains``), and
+    the rows kept for some chains buffer to those chains' buffers, geometry for geometry."""
+    rng = np.random.default_rng(31)
+    for _ in range(40):
+        groups = random_groups(rng, int(rng.integers(1, 10)))
+        rows = [r for caps, o in groups for r in [*caps.tolist(), *([] if o is None else [o])]]
+        if not rows:
+            continue
+        rows = np.array(rows, dtype=np.float64) + rng.random() * 1e4  # far from the origin too
+        first, last = _chains(rows)
+        pieces = _buffers(rows, first, last, 8)
+        assert shapely.contains(_chain_boxes(rows, first, last), pieces).all()
+        keep = rng.random(len(first)) < 0.5
+        if keep.any():
+            got = _buffers(*_keep_chains(rows, first, last, keep), 8)
+            assert [g.wkb for g in got] == [g.wkb for g in pieces[keep]]
+
+
+def test_coverage_of_a_bare_rectangle():
+    """No obstacles: the free space is the rectangle; a disc at a corner covers a quarter."""
+    bare = Terrain.from_polygons([], 100.0, 100.0)
+    tracker = CoverageTracker(bare, quad_segs=64)
+    tracker.add(np.array([[0.0, 0.0, 0.0, 0.0, 10.0]]))
+    disc = Point(0.0, 0.0).buffer(10.0, quad_segs=64)
+    want = disc.intersection(tracker.free).area / 1e4
+    assert tracker.measure() == pytest.approx(want, rel=1e-12)
+    assert tracker.measure() == pytest.approx(math.pi * 100 / 4 / 1e4, rel=1e-3)
+
+
 def test_pieces_inside_the_union_leave_it_as_it_is():
     tracker = CoverageTracker(one_box())
     tracker.add_groups([(np.array([[50.0, 50.0, 150.0, 50.0, 30.0]]), None)])
@@ -264,6 +324,35 @@ def test_first_uncovered_is_the_memory_test_point_by_point():
         covered = points_in_capsules(points, caps)
         want = int(np.argmin(covered)) if len(points) and not covered.all() else None
         assert _first_uncovered(points, caps) == want
+
+
+def test_the_compiled_goal_test_agrees_on_rims_exactly():
+    """`_first_fresh` (compiled) against `points_in_capsules` (numpy) point by point, where
+    rounding decides: points exactly one radius off an end along an axis, and a hair inside or
+    outside the rim; zero-length capsules; many capsules, few of them near."""
+    rng = np.random.default_rng(21)
+    for trial in range(200):
+        k = int(rng.integers(1, 300))
+        caps = np.concatenate(
+            [rng.random((k, 4)) * 500, rng.choice([12.5, 25.0, 0.1], (k, 1))], axis=1
+        )
+        if trial % 4 == 0:
+            caps[:, 2:4] = caps[:, 0:2]
+        a = caps[rng.integers(0, k, 24)]
+        ends = np.where(rng.random((24, 1)) < 0.5, a[:, 0:2], a[:, 2:4])
+        axis = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])[rng.integers(0, 4, 24)]
+        f = rng.choice([1 - 1e-15, 1.0, 1 + 1e-15, 1 + 1e-12], (24, 1))
+        points = ends + axis * a[:, 4:5] * f
+        for j in range(len(points)):
+            one = points[j : j + 1]
+            want = None if points_in_capsules(one, caps)[0] else 0
+            assert _first_uncovered(one, caps) == want
+        covered = points_in_capsules(points, caps)
+        want = int(np.argmin(covered)) if not covered.all() else None
+        assert _first_uncovered(points, caps) == want
+        # The open capsule apart (as the strategy asks), or all capsules apart.
+        assert _first_uncovered(points, caps[:-1], caps[-1:]) == want
+        assert _first_uncovered(points, caps[:0], caps) == want
 
 
 @needs_explorer
@@ -342,3 +431,44 @@ def test_trajectories_are_built_when_read_and_are_a_copy():
     assert tracks.shape == (model.steps + 1, model.n_foragers, 2)
     assert np.array_equal(tracks, np.stack(seen))
     assert first is not None and (first == -1.0).all()
+
+
+# ---------------------------------------------------------------------- decisions
+
+
+def run_with(kw: dict, *, cached: bool) -> tuple:
+    """A run's trips, positions and per-step coverage; ``cached=False``: with the skipped food
+    choice made every step (the record of "nothing to go for" dropped after each choice)."""
+    from colony.community.agents import Forager
+
+    choose = Forager._choose_food
+
+    def plain(self):
+        got = choose(self)
+        self._nothing_in = None
+        return got
+
+    if not cached:
+        Forager._choose_food = plain
+    try:
+        model = ColonyModel(**kw)
+        while model.running:
+            model.step()
+    finally:
+        Forager._choose_food = choose
+    frame = model.datacollector.get_model_vars_dataframe()
+    return [t.row() for t in model.trips], model.trajectories.tolist(), frame.to_csv()
+
+
+@pytest.mark.parametrize(
+    ("strategy", "sharing"),
+    [("random", "patches"), ("omniscient", "none"), ("bug2", "patches"), ("explorer", "maps")],
+)
+def test_skipping_the_food_choice_while_nothing_is_known_changes_nothing(strategy, sharing):
+    if strategy == "explorer" and explorer_class() is None:
+        pytest.skip("no colony.explorer")
+    kw = {**MODEL_KW, "strategy": strategy, "sharing": sharing, "max_steps": 400, "seed": 3}
+    cached = run_with(kw, cached=True)
+    assert cached == run_with(kw, cached=False)
+    if strategy != "random":  # a random walk may not find food this soon
+        assert cached[0]  # trips were made: the choice mattered
