@@ -28,14 +28,11 @@ from colony.community.model import ColonyModel, make_terrain
 from colony.community.strategies import (
     ExplorerStrategy,
     _first_uncovered,
-    explorer_class,
     make_strategy,
 )
 from colony.geometry.capsule import points_in_capsules
 from colony.terrain import Terrain
 from tests.community._worlds import MODEL_KW, SMALL, free_point, one_box
-
-needs_explorer = pytest.mark.skipif(explorer_class() is None, reason="no colony.explorer")
 
 
 @pytest.fixture(scope="module")
@@ -110,7 +107,7 @@ def agent_reporters() -> dict[str, str]:
     [
         ("random", {"regrowth": 0.2, "sharing": "patches"}),
         ("omniscient", {"capacity": 2}),
-        pytest.param("explorer", {"sharing": "maps"}, marks=needs_explorer),
+        pytest.param("explorer", {"sharing": "maps"}),
     ],
 )
 def test_the_collector_records_what_plain_mesa_records(strategy, kw):
@@ -355,7 +352,6 @@ def test_the_compiled_goal_test_agrees_on_rims_exactly():
         assert _first_uncovered(points, caps[:0], caps) == want
 
 
-@needs_explorer
 def test_exploring_goals_are_the_nearest_fresh_draws(terrain):
     """The goal rule as it was: of all the draws, the nearest fresh one (argmin)."""
     nav = ExplorerStrategy(
@@ -396,8 +392,6 @@ def test_exploring_goals_are_the_nearest_fresh_draws(terrain):
 
 @pytest.mark.parametrize("name", ["omniscient", "random", "bug2", "explorer"])
 def test_xy_is_the_position(name, terrain):
-    if name == "explorer" and explorer_class() is None:
-        pytest.skip("no colony.explorer")
     nav = make_strategy(
         name, terrain, (200.0, 200.0), speed=3.0, view_radius=25.0, rng=np.random.default_rng(0)
     )
@@ -465,8 +459,6 @@ def run_with(kw: dict, *, cached: bool) -> tuple:
     [("random", "patches"), ("omniscient", "none"), ("bug2", "patches"), ("explorer", "maps")],
 )
 def test_skipping_the_food_choice_while_nothing_is_known_changes_nothing(strategy, sharing):
-    if strategy == "explorer" and explorer_class() is None:
-        pytest.skip("no colony.explorer")
     kw = {**MODEL_KW, "strategy": strategy, "sharing": sharing, "max_steps": 400, "seed": 3}
     cached = run_with(kw, cached=True)
     assert cached == run_with(kw, cached=False)
