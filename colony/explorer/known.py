@@ -5,12 +5,14 @@ known obstacle part" (the semantics of `TerrainMemory.crosses_known`) from the m
 over the grid's tiles (the paper's MBP, section 5: only the tiles the segment touches are looked
 at, so a test costs the segment's tiles, not the memory's size).
 
-The tiles' walk is compiled (`_known_edges`): the supercover of the segment, walked as
+The tiles' walk is compiled (`_known_blocks`): the supercover of the segment, walked as
 `colony.geometry.raster.supercover_cells` walks it (the same arithmetic, line for line, as the
 collision kernels' walk), returning the edges of its crossed tiles that the memory has explored at
-all. Unexplored edges hold no known part, so dropping them there changes no answer; the Python
-walk stays as the fallback for the rare tile whose contact the floating-point filter cannot
-decide, and as the tests' oracle.
+all; for `KnownParts.blocker` it also tests the fully explored ones on the way (their one stretch
+is the whole edge) and returns only the partly explored ones, whose stretches live in the
+memory's dicts. Unexplored edges hold no known part, so dropping them there changes no
+answer; the Python walk stays as the fallback for the rare tile whose contact the
+floating-point filter cannot decide, and as the tests' oracle.
 """
 
 from __future__ import annotations
@@ -123,7 +125,22 @@ class KnownParts:
         if self._buf is not None:
             estate = self._estate_view()
             while True:
-                n = _known_edges(ax, ay, bx, by, self._buf, estate, self._out)
+                _, n, _ = _known_blocks(
+                    ax,
+                    ay,
+                    bx,
+                    by,
+                    self._buf,
+                    self._nxt,
+                    estate,
+                    0.0,
+                    0.0,
+                    0.0,
+                    False,
+                    self._out,
+                    self._hits,
+                    False,
+                )
                 if n != _FULL_OUT:
                     break
                 self._out = np.empty(2 * len(self._out), dtype=np.int64)
@@ -189,6 +206,7 @@ class KnownParts:
                     has,
                     self._out,
                     self._hits,
+                    True,
                 )
                 if n_part != _FULL_OUT:
                     break
@@ -331,97 +349,7 @@ def _full_stretches(terrain: Any) -> list[tuple[Stretch, ...]]:
 
 # ====================================================================== the compiled walk
 
-_FULL_OUT = -3  # `_known_edges`: the output buffer is full (grow it and ask again)
-
-
-@njit
-def _known_edges(sax, say, sbx, sby, buf, estate, out):  # pragma: no cover - compiled
-    """The explored edges of the crossed tiles of segment a-b's supercover, into ``out``.
-
-    The walk is `raster._walk`'s, as `colony.terrain.kernels._walk_segment` writes it out (same
-    arithmetic, so the same tiles). Edges are written in the order the walk finds them, with
-    repeats (an edge listed in several tiles).
-
-    Returns:
-        How many were written; `UNSURE` negated (``-2``) when a tile's contact cannot be decided
-        in floating point (use the Python walk); `_FULL_OUT` when ``out`` is too small.
-    """
-    ints, flts, small = _views(buf)
-    if sax > sbx:  # walk from the left end
-        ax, ay, bx, by = sbx, sby, sax, say
-    else:
-        ax, ay, bx, by = sax, say, sbx, sby
-    xs, ys, xp, yp, geom = ints[_XS], ints[_YS], ints[_XS_PAD], ints[_YS_PAD], ints[_GEOM]
-    gx, xstep, gy, ystep = flts[geom], flts[geom + 1], flts[geom + 2], flts[geom + 3]
-    ncols, nrows = ints[_NCOLS], ints[_NROWS]
-    tile_type, offsets, edges = ints[_TILE_TYPE], ints[_TILE_OFFSETS], ints[_TILE_EDGES]
-    first = _index(ax, gx, xstep, ncols, flts, xp)
-    if ax == flts[xp + first + 1]:
-        first -= 1
-    first = first if first > 0 else 0
-    last = _index(bx, gx, xstep, ncols, flts, xp)
-    last = last if last < ncols else ncols - 1
-    one_row = -1
-    if last > first and flts[xs] <= ax and bx <= flts[xs + ncols]:
-        ylo, yhi = (ay, by) if ay <= by else (by, ay)
-        if flts[ys] <= ylo and yhi <= flts[ys + nrows]:
-            row = _index(yhi, gy, ystep, nrows, flts, yp)
-            row = row if row < nrows else nrows - 1
-            if ylo > flts[yp + row + 1] or (ylo == flts[yp + row + 1] and row == 0):
-                one_row = row
-    dx, dy = bx - ax, by - ay
-    tol_seg = _REL_TOL * (abs(ay) + abs(by))
-    n = 0
-    cap = out.shape[0]
-    for col in range(first, last + 1):
-        x0, x1 = flts[xs + col], flts[xs + col + 1]
-        if one_row >= 0:
-            low = high = one_row
-            tol = ylo = yhi = 0.0
-        else:
-            xl = x0 if x0 > ax else ax
-            xr = x1 if x1 < bx else bx
-            if dx == 0.0:
-                yl, yr, tol = ay, by, 0.0
-            else:
-                exact_l = xl == ax or xl == bx
-                exact_r = xr == ax or xr == bx
-                if exact_l:
-                    yl = ay if xl == ax else by
-                else:
-                    yl = ay + ((xl - ax) / dx) * dy
-                if exact_r:
-                    yr = by if xr == bx else ay
-                else:
-                    yr = ay + ((xr - ax) / dx) * dy
-                tol = 0.0 if (exact_l and exact_r) else tol_seg
-            ylo, yhi = (yl, yr) if yl <= yr else (yr, yl)
-            v = ylo - tol
-            low = _index(v, gy, ystep, nrows, flts, yp)
-            if v == flts[yp + low + 1]:
-                low -= 1
-            low = low if low > 0 else 0
-            high = _index(yhi + tol, gy, ystep, nrows, flts, yp)
-            high = high if high < nrows else nrows - 1
-        for row in range(low, high + 1):
-            y0, y1 = flts[ys + row], flts[ys + row + 1]
-            if tol != 0.0 and not (y0 <= yhi - tol and y1 >= ylo + tol):
-                touch = _touches_box(ax, ay, bx, by, x0, y0, x1, y1)
-                if touch == UNSURE:
-                    return -UNSURE
-                if touch == 0:
-                    continue
-            tile = row * ncols + col
-            if small[tile_type + tile] != _CROSSED:
-                continue
-            for k in range(ints[offsets + tile], ints[offsets + tile + 1]):
-                e = ints[edges + k]
-                if estate[e] != _UNEXPLORED:
-                    if n == cap:
-                        return _FULL_OUT
-                    out[n] = e
-                    n += 1
-    return n
+_FULL_OUT = -3  # `_known_blocks`: an output buffer is full (grow it and ask again)
 
 
 @njit
@@ -469,18 +397,23 @@ def _blocks_whole(ax, ay, bx, by, px, py, qx, qy, eps):  # pragma: no cover - co
 
 @njit
 def _known_blocks(  # pragma: no cover - compiled
-    sax, say, sbx, sby, buf, nxt, estate, eps, kx, ky, has_skip, part, hits
+    sax, say, sbx, sby, buf, nxt, estate, eps, kx, ky, has_skip, part, hits, test_full
 ):
-    """`KnownParts.blocker`'s walk: fully explored edges tested on the way, partly explored
-    ones listed for Python (their stretches live in the memory's dicts).
+    """The explored edges of the crossed tiles of segment a-b's supercover; with ``test_full``,
+    `KnownParts.blocker`'s walk: fully explored edges tested on the way, partly explored ones
+    listed for Python (their stretches live in the memory's dicts).
 
-    The walk is `_known_edges`'s. A fully explored edge's stretch is the whole edge, from its
-    vertex to the next, read from the kernel tables (the terrain's vertices).
+    The walk is `raster._walk`'s, as `colony.terrain.kernels._walk_segment` writes it out (same
+    arithmetic, so the same tiles). Edges are listed in the order the walk finds them, with
+    repeats (an edge listed in several tiles). A fully explored edge's stretch is the whole
+    edge, from its vertex to the next, read from the kernel tables (the terrain's vertices).
 
     Returns:
-        ``(edge, n_part, n_hits)``: the first fully explored edge that blocks (-1: none), how
-        many partly explored edges were written to ``part`` (with repeats; ``-UNSURE`` and
-        `_FULL_OUT` as in `_known_edges`), and how many vertex ends to check to ``hits``.
+        ``(edge, n_part, n_hits)``: the first fully explored edge that blocks (-1: none; only
+        with ``test_full``), how many edges were written to ``part`` (all explored ones, or with
+        ``test_full`` the partly explored ones); ``-UNSURE`` when a tile's contact cannot be
+        decided in floating point (use the Python walk), `_FULL_OUT` when ``part`` or ``hits``
+        is too small; and how many vertex ends to check were written to ``hits``.
     """
     ints, flts, small = _views(buf)
     if sax > sbx:
@@ -558,7 +491,7 @@ def _known_blocks(  # pragma: no cover - compiled
                 state = estate[e]
                 if state == _UNEXPLORED:
                     continue
-                if state != _FULLY:
+                if state != _FULLY or not test_full:
                     if n == cap:
                         return -1, _FULL_OUT, 0
                     part[n] = e

@@ -84,9 +84,9 @@ def test_compiled_walk_grows_its_buffer_and_falls_back(monkeypatch):
 
     def undecided(*args):
         calls.append(args)
-        return -known_mod.UNSURE
+        return -1, -known_mod.UNSURE, 0
 
-    monkeypatch.setattr(known_mod, "_known_edges", undecided)
+    monkeypatch.setattr(known_mod, "_known_blocks", undecided)
     assert list(known._edges_along(*seg)) == expect
     assert calls
 
@@ -109,11 +109,21 @@ def test_compiled_blocker_agrees_with_the_python_one(seed):
     nodes = memory.node_positions(memory.nodes())
     ends = np.concatenate([nodes, terrain.vertices, rng.uniform(0, 200, (40, 2))])
     cuts = [memory.cut_node(c) for c in memory.cut_node_ids().tolist()]
-    blocked = 0
     segs = [tuple(s) for s in _segments(terrain, rng, 60)]
     for _ in range(200):
         a, b = ends[rng.integers(len(ends))], ends[rng.integers(len(ends))]
         segs.append((float(a[0]), float(a[1]), float(b[0]), float(b[1])))
+    # Across the middle of every known stretch longer than a unit: these must be blocked.
+    across = []
+    for e in memory.known_edges().tolist():
+        s0, s1 = terrain.vertices[e], terrain.vertices[terrain.vertex_next[e]]
+        d = s1 - s0
+        for lo, hi in memory.stretches(e).tolist():
+            if (hi - lo) * np.hypot(*d) > 1.0:
+                mid = s0 + 0.5 * (lo + hi) * d
+                n = np.array([-d[1], d[0]]) / np.hypot(*d)
+                a, b = mid - 2.0 * n, mid + 2.0 * n
+                across.append(((float(a[0]), float(a[1])), (float(b[0]), float(b[1]))))
     for ax, ay, bx, by in segs:
         skips = [None] + [tuple(map(float, c.position)) for c in cuts[:2]]
         for skip in skips:
@@ -122,5 +132,5 @@ def test_compiled_blocker_agrees_with_the_python_one(seed):
             assert (got is None) == (want is None), ((ax, ay, bx, by), skip, got, want)
             if got is not None and skip is None:
                 assert known.still_blocks(got, (ax, ay), (bx, by))
-                blocked += 1
-    assert blocked > 0 or not memory.known_edges().size
+    for a, b in across:
+        assert known.blocker(a, b) is not None and known._blocker_py(*a, *b, None) is not None
