@@ -23,32 +23,15 @@ from colony.explorer.links import (
     _cap_stamp,
     _cover_many,
 )
-from colony.terrain import TerrainParams, generate_terrain
+from colony.terrain import generate_terrain
+from tests.explorer.test_links_compact import PARAMS, _free_point
 from tests.terrain._random_terrain import random_terrain
-
-PARAMS = TerrainParams(
-    width=300.0,
-    height=300.0,
-    circles=10,
-    min_diameter=30.0,
-    max_diameter=80.0,
-    min_gap=10.0,
-    penetration=10.0,
-    max_failures=40,
-)
 
 
 def _terrain(kind: str, seed: int):
     if kind == "generated":
         return generate_terrain(PARAMS, seed)
     return random_terrain(seed, 300.0, 300.0, cells=4, snap=5.0 if kind == "snapped" else None)
-
-
-def _free_point(terrain, rng) -> tuple[float, float]:
-    while True:
-        p = rng.uniform(0.0, [terrain.width, terrain.height])
-        if not terrain.contains(p):
-            return (float(p[0]), float(p[1]))
 
 
 def _end_links_by_walks(links: LinkGraph, p: tuple[float, float]) -> dict[int, float]:

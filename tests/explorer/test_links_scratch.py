@@ -19,27 +19,10 @@ from hypothesis import strategies as st
 
 from colony.explorer import Explorer, ExplorerStatus, LinkState
 from colony.explorer.links import coverage_of_segments, link_graph
-from colony.terrain import TerrainParams, generate_terrain
+from colony.terrain import generate_terrain
 from colony.terrain.pair_index import math_dist
+from tests.explorer.test_links_compact import PARAMS, _free_point
 from tests.terrain._random_terrain import random_terrain
-
-PARAMS = TerrainParams(
-    width=300.0,
-    height=300.0,
-    circles=10,
-    min_diameter=30.0,
-    max_diameter=80.0,
-    min_gap=10.0,
-    penetration=10.0,
-    max_failures=40,
-)
-
-
-def _free_point(terrain, rng) -> tuple[float, float]:
-    while True:
-        p = rng.uniform(0.0, [terrain.width, terrain.height])
-        if not terrain.contains(p):
-            return (float(p[0]), float(p[1]))
 
 
 def _walk(terrain, seed: int, steps: int, ratio: float) -> Explorer:

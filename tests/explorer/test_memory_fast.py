@@ -20,22 +20,9 @@ from shapely.geometry import LineString, Point
 
 from colony.explorer import TerrainMemory
 from colony.explorer.memory import _near_edges
-from colony.terrain import Terrain, TerrainParams, generate_terrain
+from colony.terrain import Terrain, generate_terrain
+from tests.explorer.test_memory_properties import SMALL
 from tests.terrain._random_terrain import random_terrain
-
-SMALL = TerrainParams(
-    width=200.0,
-    height=200.0,
-    circles=10,
-    min_diameter=20.0,
-    max_diameter=60.0,
-    link_probability=0.5,
-    min_gap=8.0,
-    penetration=8.0,
-    chain_gap=3.0,
-    points_per_diameter=0.4,
-    min_point_distance=4.0,
-)
 
 PROPS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
