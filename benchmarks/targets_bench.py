@@ -93,6 +93,7 @@ from colony.community.model import ColonyModel
 from colony.explorer import Explorer, ExplorerStatus, TerrainMemory
 from colony.scenario import Scenario, load_scenario
 from colony.terrain import Terrain, TerrainParams, generate_terrain
+from colony.terrain.pair_index import pair_index
 from colony.terrain.shortest import path_graph
 
 __all__ = [
@@ -198,7 +199,7 @@ def reference_model(
 
     At ``scale != 1`` the terrain is `scaled_params`, the food patches are multiplied by the area
     factor and their least distance from the nest is kept at its 1 x value. The terrain's shared
-    tables (grid, TPN, TPI) are built here, so the steps do not pay for them.
+    tables (grid, TPN, TPI, the pair index) are built here, so the steps do not pay for them.
     """
     scenario = _scenario()
     extra: dict[str, Any] = {}
@@ -216,7 +217,7 @@ def reference_model(
     model = ColonyModel.from_scenario(
         scenario, foragers=foragers, strategy=STRATEGY, max_steps=steps, **extra
     )
-    _ = model.terrain.grid, model.terrain.visibility
+    _ = model.terrain.grid, model.terrain.visibility, pair_index(model.terrain)
     return model
 
 

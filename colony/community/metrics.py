@@ -20,7 +20,8 @@ capsules of a polyline of one radius is its buffer). Chains lying wholly inside 
 lies in the union is dropped before its buffer is even made. The explored free area is the
 union's area inside the terrain's rectangle (a rectangle clip) less its area inside each obstacle
 part (the obstacles within the rectangle, as disjoint polygons), each part's share measured again
-only when a united piece meets its bounding box: exact in real arithmetic, equal to intersecting
+only when a united piece meets it and the union did not cover it yet (to within rounding, 1e-12 of
+its area; a covered part stays covered): exact in real arithmetic, equal to intersecting
 the union with the whole free space up to rounding (about 1e-15), at a cost that does not grow
 with the number of obstacles. Buffers approximate each disc by a polygon of
 ``4 * quad_segs`` sides (default 32), so coverage is low by at most about 0.6 % of the explored
@@ -190,8 +191,8 @@ class CoverageTracker:
         # The explored free area is measured as the union's area in the rectangle less its area
         # in each obstacle part (obstacles within the rectangle, split into disjoint polygons):
         # exact in real arithmetic, and a part's share changes only where a united piece meets
-        # its bounding box, so only those parts are measured again (cost flat in the terrain's
-        # size, where intersecting the union with the whole free space grows with it).
+        # it, so only those parts are measured again (cost flat in the terrain's size, where
+        # intersecting the union with the whole free space grows with it).
         self._rect = (0.0, 0.0, float(terrain.width), float(terrain.height))
         blocked = rect.intersection(obstacles) if obstacles is not None else None
         parts = shapely.get_parts(blocked) if blocked is not None else np.empty(0, dtype=object)
@@ -199,6 +200,10 @@ class CoverageTracker:
         self._part_boxes = shapely.bounds(self._parts).reshape(-1, 4)
         self._part_tree = shapely.STRtree(self._parts)
         self._part_area = np.zeros(len(self._parts))  # the union's area in each part
+        # A part the union covers (to within rounding) stays covered, as the union only grows:
+        # it is never measured again.
+        self._covered = np.zeros(len(self._parts), dtype=bool)
+        self._full = shapely.area(self._parts) * (1.0 - 1e-12)
         self._stale: set[int] = set()  # parts to measure again
         self._united = False
 
@@ -253,7 +258,9 @@ class CoverageTracker:
         self._union = new if self._union is None else self._union.union(new)
         self._united = True
         if len(self._parts):
-            self._stale.update(self._part_tree.query(pieces)[1].tolist())
+            # Only the parts the united pieces meet (not just their boxes) can change.
+            near = self._part_tree.query(pieces, predicate="intersects")[1]
+            self._stale.update(near[~self._covered[near]].tolist())
 
     def measure(self) -> float:
         """Coverage now: explored free area over free area (also stored in ``value``)."""
@@ -265,6 +272,7 @@ class CoverageTracker:
                     self._part_area[i] = near.intersection(self._parts[i]).area
                 except shapely.errors.GEOSException:  # a rectangle clip need not be valid
                     self._part_area[i] = union.intersection(self._parts[i]).area
+                self._covered[i] = self._part_area[i] >= self._full[i]
             self._stale.clear()
             inside = float(shapely.clip_by_rect(union, *self._rect).area)
             measured = (inside - math.fsum(self._part_area.tolist())) / self.free_area

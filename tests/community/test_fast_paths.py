@@ -255,6 +255,8 @@ def test_coverage_by_parts_is_the_free_part_of_the_union(terrain, seed):
         assert tracker.measure() == pytest.approx(want, rel=1e-12, abs=1e-14)
         assert tracker.measure() == tracker.value  # nothing new: the same value
     assert len(tracker._parts) > 1 and tracker.value > 0.05
+    # Some parts were wholly covered on the way (and never measured again after that).
+    assert tracker._covered.any()
 
 
 def test_chain_boxes_hold_the_buffers_and_kept_chains_are_the_same_chains():
