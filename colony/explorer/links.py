@@ -52,28 +52,33 @@ temporary end nodes link to them (`end_links`).
 Test (b), from scratch where something changed
 ==============================================
 
-Nothing is kept per pending (*possible-2*) candidate: a vertex pair is pending when both vertices
-are seen, TPN holds it, and it is neither linked nor failed; a cut-node pair when its vertex is
-seen and its byte in the cut node's column says neither linked nor failed. A pending segment's
-coverage can only change when a capsule that meets it arrives, so an update tests (b), from
-scratch against all the explorer's capsules, exactly the candidates that
+Nothing is kept per pending (*possible-2*) candidate but bits: a vertex pair is pending when both
+vertices are seen, TPN holds it, and it is neither linked nor failed; a cut-node pair when its
+vertex is seen and its byte in the cut node's column says neither linked nor failed. A pending
+segment's coverage can only change when a capsule that meets it arrives, so an update tests (b),
+from scratch against all the explorer's capsules, exactly the candidates that
 
 - became pending since the last update (a vertex seen, a cut node made), or
 - meet one of the capsules closed since the last update, or the open capsule (from the last
   turning point to the current position; it grows, so it is tested every update).
 
 The second kind are found through a terrain-wide grid of the TPN segments (cell -> pairs,
-`colony.terrain.pair_index`) for vertex pairs, and through the cut nodes' columns (skipping a
-cut node whose edge's column box misses the capsule) for cut-node pairs; each is kept only if the
-capsule really meets its segment (`pair_params`' closed form). The test itself walks the
-explorer's capsule grid (`_CapsuleGrid`) along the segment from its start, collects the capsules'
-parameter intervals in order and joins them as `cover_pairs` does (sorted, gaps up to ``TOL``
-closed); it stops early when the run from ``t = 0`` has a gap that no capsule further on can close
-or already reaches ``t = 1``. The union of sets with gaps up to ``TOL`` closed does not depend on
-the order in which capsules are added, so this gives bit for bit what the former incremental test
-(covered stretches kept per candidate, each new capsule united in) gave: the same links, in the
-same update. Per update the work is (new capsules) x (nearby candidates) x (capsules near each),
-whatever the terrain's size. Covered cut-node pairs then pass test (a) before they become links.
+`colony.terrain.pair_index`) for vertex pairs, reading only the entries whose *live* bit is set
+(both vertices seen, no link: the explorer's own bits over the grid's entries, set when a vertex
+becomes seen, cleared when the pair is linked). Why: a cell lists every pair whose sight line
+crosses it, and sight lines grow with the terrain (on 16 times the reference area a cell lists
+about 1,000 pairs, 97 % of them with a vertex not seen), so a scan of whole cells would cost with
+the terrain's size, not with what the explorer saw. Cut-node pairs come through the cut nodes'
+columns (skipping a cut node whose edge's column box misses the capsule). Each is kept only if the
+capsule really meets its segment (`pair_params`' closed form). The test itself walks the explorer's
+capsule grid (`_CapsuleGrid`) along the segment from its start, collects the capsules' parameter
+intervals in order and joins them as `cover_pairs` does (sorted, gaps up to ``TOL`` closed); it
+stops early when the run from ``t = 0`` has a gap that no capsule further on can close or already
+reaches ``t = 1``. The union of sets with gaps up to ``TOL`` closed does not depend on the order in
+which capsules are added, so this gives bit for bit what the former incremental test (covered
+stretches kept per candidate, each new capsule united in) gave: the same links, in the same update.
+Per update the work is (new capsules) x (nearby candidates) x (capsules near each), whatever the
+terrain's size. Covered cut-node pairs then pass test (a) before they become links.
 
 Shortcut (exact): a candidate whose segment one capsule alone spans (its interval reaches from
 ``TOL`` to ``1 - TOL``) is covered whatever the other capsules give, since that interval joins
@@ -88,7 +93,7 @@ Why: the issue 8 budget is 2 MiB per forager on a 10,000-vertex terrain at half 
 the former storage (per pending candidate a dict entry, a key tuple and its covered stretches;
 columns copied per cut node; dicts per trail node and per link) held 56 MiB there, almost all of
 it for the 52,000 pending candidates. So the links and everything kept to update them are flat
-arrays, bytes and bits, with no Python object per link, candidate or trail node (0.35 MiB there):
+arrays, bytes and bits, with no Python object per link, candidate or trail node (0.50 MiB there):
 
 - links between vertex nodes: one bit per TPN pair (``m / 8`` bytes; every vertex-vertex link is
   a TPN pair, chain links along edges too), found from either end through the shared map from
@@ -104,6 +109,9 @@ arrays, bytes and bits, with no Python object per link, candidate or trail node 
   the capsules (the memory's, append-only);
 - the capsule grid (cells of three view radii): per cell the latest run of consecutive capsules
   listed there (runs of ids, linked per cell), about one run per capsule;
+- the live bits over the entries of the shared TPN segment grid (see above), only in the cells
+  where some pair ever had both vertices seen (per grid cell an offset into the words, or -1):
+  about 0.15 MiB at the budget's size;
 - a small dict of dicts for the few links of any other kind (a trail node at a vertex seen later,
   and, defensively, a vertex pair outside TPN or a length other than the implied one).
 
@@ -647,6 +655,103 @@ def _meets(sxlo, sylo, sxhi, syhi, bxlo, bylo, bxhi, byhi):  # pragma: no cover 
     return sxlo <= bxhi and sxhi >= bxlo and sylo <= byhi and syhi >= bylo
 
 
+# The live bits (`LinkGraph._live_at`, `LinkGraph._live`): per cell of the shared TPN segment
+# grid that any bit was ever set in, one bit per entry of the cell (uint64 words from the cell's
+# offset); a cell with none set yet holds no words (offset -1), so the bits grow with what the
+# explorer saw, not with the terrain. A word's set bits are found by de Bruijn multiplication.
+_ONE = np.uint64(1)
+_DE_BRUIJN = np.uint64(0x03F79D71B4CB0A89)
+_DB_SHIFT = np.uint64(58)
+_DB_TABLE = np.zeros(64, dtype=np.int64)
+for _k in range(64):
+    _DB_TABLE[(((1 << _k) * 0x03F79D71B4CB0A89) & 0xFFFFFFFFFFFFFFFF) >> 58] = _k
+del _k
+
+
+@njit
+def _low_bit(word):  # pragma: no cover - compiled
+    """Index of the lowest set bit of a nonzero uint64 ``word``."""
+    low = word & (~word + _ONE)
+    return _DB_TABLE[(low * _DE_BRUIJN) >> _DB_SHIFT]
+
+
+@njit
+def _live_pair(live_at, pool, grid, p, on):  # pragma: no cover - compiled
+    """Set (``on``) or clear the live bits of TPN pair ``p``'s grid entries; returns the pool
+    (a new one when it had to grow). ``live_at``: per cell its words' offset in ``pool`` or -1,
+    then the words used; ``grid``: `PairIndex.live_args`."""
+    cell_ptr, pair_ptr, pair_cells = grid
+    for k in range(pair_ptr[p], pair_ptr[p + 1]):
+        c, b = pair_cells[k, 0], pair_cells[k, 1]
+        off = live_at[c]
+        if off < 0:
+            if not on:
+                continue  # no bit of this cell was ever set
+            need = (cell_ptr[c + 1] - cell_ptr[c] + 63) >> 6
+            off = live_at[-1]
+            if off + need > pool.shape[0]:
+                grown = np.zeros(max(off + need, int(pool.shape[0] * _GROW) + 16), np.uint64)
+                grown[:off] = pool[:off]
+                pool = grown
+            live_at[c] = off
+            live_at[-1] = off + need
+        bit = _ONE << np.uint64(b & 63)
+        if on:
+            pool[off + (b >> 6)] |= bit
+        else:
+            pool[off + (b >> 6)] &= ~bit
+    return pool
+
+
+@njit
+def _live_pairs(live_at, pool, grid, ps, on):  # pragma: no cover - compiled
+    """`_live_pair` for every pair of ``ps``."""
+    for k in range(ps.shape[0]):
+        pool = _live_pair(live_at, pool, grid, ps[k], on)
+    return pool
+
+
+@njit
+def _live_seen(
+    live_at, pool, grid, new, vflags, bits, indptr, indices, entry_pair
+):  # pragma: no cover - compiled
+    """Set the live bits of the pairs that vertices ``new`` (flagged seen already) make: a TPN
+    pair of a new vertex and a seen one, not linked (its bit). Returns the pool."""
+    for q in range(new.shape[0]):
+        v = new[q]
+        for e in range(indptr[v], indptr[v + 1]):
+            p = entry_pair[e]
+            if vflags[indices[e]] & 1 and not _bit(bits, p):
+                pool = _live_pair(live_at, pool, grid, p, True)
+    return pool
+
+
+@njit
+def _live_flat(live_at, pool, cell_ptr):  # pragma: no cover - compiled
+    """The live bits as one flag per grid entry (for the tests)."""
+    ncell = cell_ptr.shape[0] - 1
+    out = np.zeros(cell_ptr[ncell], dtype=np.uint8)
+    for c in range(ncell):
+        off = live_at[c]
+        if off >= 0:
+            for b in range(cell_ptr[c + 1] - cell_ptr[c]):
+                out[cell_ptr[c] + b] = (pool[off + (b >> 6)] >> np.uint64(b & 63)) & _ONE
+    return out
+
+
+@njit
+def _live_recount(live_at, pool, grid, vflags, bits, pairs):  # pragma: no cover - compiled
+    """Whether the live bits are exactly those of the entries of the pairs whose two vertices
+    are seen and that are not linked (their bit): the invariant, recomputed (for the tests)."""
+    cell_ptr, pair_ptr, pair_cells = grid
+    want = np.zeros(cell_ptr[-1], dtype=np.uint8)
+    for p in range(pairs.shape[0]):
+        if vflags[pairs[p, 0]] & 1 and vflags[pairs[p, 1]] & 1 and not _bit(bits, p):
+            for k in range(pair_ptr[p], pair_ptr[p + 1]):
+                want[cell_ptr[pair_cells[k, 0]] + pair_cells[k, 1]] = 1
+    return np.array_equal(want, _live_flat(live_at, pool, cell_ptr))
+
+
 @njit
 def _find_covered(
     caps,
@@ -665,23 +770,30 @@ def _find_covered(
     new_cuts,
     gen,
     tol,
+    live,
 ):  # pragma: no cover - compiled
     """The pending candidates to test, and their test (b) (see the module docstring).
 
     Candidates: the pending pairs of the new vertices and new cut nodes, and every pending pair
     whose segment meets a trigger capsule (closed ones ``trig_lo .. n_caps - 1``, and ``oc``).
     Vertex pairs come from the shared TPN segment grid (``tpn``, `PairIndex.kernel_args`; each
-    listed once: ``ptake`` stamps those taken),
-    cut-node pairs from the live cut nodes' columns (``cuts``, `LinkGraph._cut_arrays`; ``mark``
-    per column entry).
+    listed once: ``ptake`` stamps those taken) where the live bits (``live``, ``(offsets,
+    words, grid, pairs linked since)``, see `_live_pair`) are set: the entries of the pairs with
+    both vertices seen and no link (every other test stays, so more bits set only cost time: all
+    set is the full scan). The bits of the pairs linked since the last call are cleared first,
+    and the new vertices' pairs get theirs where their rows are read anyway (`_live_seen`'s
+    work, in the same loop); cut-node pairs come from the live cut nodes' columns (``cuts``,
+    `LinkGraph._cut_arrays`; ``mark`` per column entry).
 
     Returns:
         ``(pairs covered, column entries covered, their cut slots, their vertices, candidates
-        tested, capsule intervals computed)``.
+        tested, capsule intervals computed, live words)`` (the words: a new array if they grew).
     """
     indptr, indices, entry_pair, pairs, vx, vy = tpn[:6]
     cell_ptr, cell_ij, tncols, tnrows, tcw, tch, tpad, ptake = tpn[6:]
     cut_edge, cut_xy, cut_off, pool, edge_indptr, edge_vertices, edge_box = cuts
+    live_at, live_pool, live_grid, unlive = live
+    live_pool = _live_pairs(live_at, live_pool, live_grid, unlive, False)
     n_cut = cut_edge.shape[0]
     t = gen[0] + 1
     take = t
@@ -702,8 +814,10 @@ def _find_covered(
         v = new_verts[q]
         for e in range(indptr[v], indptr[v + 1]):
             p = entry_pair[e]
-            if vflags[indices[e]] & 1 and ptake[p] != take and not _bit(bits, p):
-                if _in_sorted(failed, 0, failed.shape[0], p) < 0:
+            if vflags[indices[e]] & 1 and not _bit(bits, p):
+                # Both seen, no link: live (as `_live_seen`; a pair of two new vertices twice).
+                live_pool = _live_pair(live_at, live_pool, live_grid, p, True)
+                if ptake[p] != take and _in_sorted(failed, 0, failed.shape[0], p) < 0:
                     ptake[p] = take
                     vv, vspan = _grow1(vv, nvv), _grow1(vspan, nvv)
                     vv[nvv] = p
@@ -746,29 +860,45 @@ def _find_covered(
         for row in range(_cell(bylo - tpad, tch, tnrows), _cell(byhi + tpad, tch, tnrows) + 1):
             for col in range(_cell(bxlo - tpad, tcw, tncols), _cell(bxhi + tpad, tcw, tncols) + 1):
                 cell = row * tncols + col
-                for q in range(cell_ptr[cell], cell_ptr[cell + 1]):
-                    # Most entries go at the first test (a vertex not seen), read in order.
-                    i, j = cell_ij[q, 0], cell_ij[q, 1]
-                    if not (vflags[i] & 1) or not (vflags[j] & 1):
-                        continue
-                    ax, ay, bx, by = vx[i], vy[i], vx[j], vy[j]
-                    if not _meets(
-                        min(ax, bx), min(ay, by), max(ax, bx), max(ay, by), bxlo, bylo, bxhi, byhi
-                    ):
-                        continue
-                    p = _find_pair(indptr, indices, entry_pair, i, j)
-                    if ptake[p] == take or _bit(bits, p):
-                        continue
-                    if _in_sorted(failed, 0, failed.shape[0], p) >= 0:
-                        continue
-                    lo, hi = _pair(ax, ay, bx, by, x0, y0, x1, y1, rr)
-                    n_pairs += 1
-                    if hi > lo:
-                        ptake[p] = take
-                        vv, vspan = _grow1(vv, nvv), _grow1(vspan, nvv)
-                        vv[nvv] = p
-                        vspan[nvv] = lo <= tol and hi >= 1.0 - tol
-                        nvv += 1
+                off = live_at[cell]
+                if off < 0:
+                    continue  # no pair here ever had both vertices seen
+                q0 = cell_ptr[cell]
+                # The cell's entries in order, a word of live bits at a time: most cells list
+                # far more pairs with a vertex not seen than pending ones (long sight lines).
+                for wi in range((cell_ptr[cell + 1] - q0 + 63) >> 6):
+                    word = live_pool[off + wi]
+                    while word:
+                        q = q0 + (wi << 6) + _low_bit(word)
+                        word &= word - _ONE
+                        i, j = cell_ij[q, 0], cell_ij[q, 1]
+                        if not (vflags[i] & 1) or not (vflags[j] & 1):
+                            continue
+                        ax, ay, bx, by = vx[i], vy[i], vx[j], vy[j]
+                        if not _meets(
+                            min(ax, bx),
+                            min(ay, by),
+                            max(ax, bx),
+                            max(ay, by),
+                            bxlo,
+                            bylo,
+                            bxhi,
+                            byhi,
+                        ):
+                            continue
+                        p = cell_ij[q, 2]
+                        if ptake[p] == take or _bit(bits, p):
+                            continue
+                        if _in_sorted(failed, 0, failed.shape[0], p) >= 0:
+                            continue
+                        lo, hi = _pair(ax, ay, bx, by, x0, y0, x1, y1, rr)
+                        n_pairs += 1
+                        if hi > lo:
+                            ptake[p] = take
+                            vv, vspan = _grow1(vv, nvv), _grow1(vspan, nvv)
+                            vv[nvv] = p
+                            vspan[nvv] = lo <= tol and hi >= 1.0 - tol
+                            nvv += 1
         for s in range(n_cut):
             e = cut_edge[s]
             px, py = cut_xy[4 * s], cut_xy[4 * s + 1]
@@ -868,7 +998,7 @@ def _find_covered(
             out_q[m_c], out_s[m_c], out_u[m_c] = w, s, u
             m_c += 1
     gen[0] = t
-    return out_vv[:m_vv], out_q[:m_c], out_s[:m_c], out_u[:m_c], nvv + ncq, n_pairs
+    return out_vv[:m_vv], out_q[:m_c], out_s[:m_c], out_u[:m_c], nvv + ncq, n_pairs, live_pool
 
 
 @njit
@@ -1182,6 +1312,7 @@ _SCRATCH: dict[str, np.ndarray] = {
 }
 _NO_CAPSULE = np.zeros(5)
 _NO_INT = np.zeros(0, dtype=np.int64)
+_NO_WORDS = np.zeros(0, dtype=np.uint64)
 _NO_FLOAT = np.zeros(0)
 _DIST_EXACT: list[bool] = []
 
@@ -1199,6 +1330,12 @@ def _implied(length: float, implied: float) -> bool:
         pts = (rng.uniform(0.0, 1e4, (512, 4)) * rng.uniform(0.0, 1.0, (512, 1))).tolist()
         _DIST_EXACT.append(all(math_dist(*r) == math.dist(r[:2], r[2:]) for r in pts))
     return _DIST_EXACT[0] and length == implied
+
+
+def _owned(arr: np.ndarray) -> np.ndarray:
+    """``arr``, or a copy that numpy owns if a kernel allocated it (grown): numpy then counts
+    its bytes (``sys.getsizeof``), as the memory benchmarks expect."""
+    return arr if arr.base is None else arr.copy()
 
 
 def _cap_stamp(n: int) -> np.ndarray:
@@ -1324,6 +1461,15 @@ class LinkGraph:
         self._seen = _Column(np.int32)  # vertex nodes, in registration order
         self._n_in_graph = 0
         self._bits = bytearray()  # one bit per TPN pair: linked (first update)
+        # The live bits (`_live_pair`): one per entry of the shared TPN segment grid, in the cells
+        # that need them: its pair's vertices are both seen and the pair is not linked (its bit).
+        # Exactly so once `_unlive` is cleared (`_live_recount`); `_find_covered` reads those set.
+        self._live_at = _NO_INT  # per grid cell its words' offset or -1, then the words used
+        self._live = _NO_WORDS
+        # Pairs linked since the bits were last cleared: cleared together by the next
+        # `_find_covered` (or `_flush_live`), not one kernel call per link. Bits left set a while
+        # only cost scan time.
+        self._unlive = array("q")
         self._full = bytearray()  # one byte per edge: its chain link was looked at
         self._n_full = 0
         self._failed: set[tuple[int, int]] = set()  # vertex and trail pairs whose test (a) failed
@@ -1748,6 +1894,8 @@ class LinkGraph:
             if self._pi is None:
                 self._pi = pair_index(self.terrain)
                 self._bits = bytearray((self._pi.n_pairs + 7) // 8)
+                self._live_at = np.full(self._pi.ncols * self._pi.nrows + 1, -1, np.int64)
+                self._live_at[-1] = 0
                 self._full = bytearray(self._n)
             live = mem.cut_node_ids()
             new_v = self._sync_vertices(len(live))
@@ -2053,6 +2201,7 @@ class LinkGraph:
             p = pair if pair >= 0 else self._pair(a, b)
             if p >= 0 and length == float(pi.lengths[p]):
                 self._bits[p >> 3] |= 1 << (p & 7)
+                self._unlive.append(p)
                 return
         if capsule is None and (a >= n or b >= n):
             c, v = (a, b) if a >= n else (b, a)
@@ -2067,6 +2216,19 @@ class LinkGraph:
         self._extra.setdefault(a, {})[b] = length
         self._extra.setdefault(b, {})[a] = length
 
+    def _unlive_ids(self) -> np.ndarray:
+        """The pairs linked since their live bits were last cleared (a view: replace
+        ``_unlive`` after use, do not resize it)."""
+        return np.frombuffer(self._unlive, np.int64) if self._unlive else _NO_INT
+
+    def _flush_live(self) -> None:
+        """Clear the live bits of the pairs linked since they were last cleared."""
+        pi = self._pi
+        if self._unlive and pi is not None:
+            ps = self._unlive_ids()
+            self._unlive = array("q")  # a fresh one: ``ps`` holds the old one's buffer
+            self._live = _owned(_live_pairs(self._live_at, self._live, pi.live_args(), ps, False))
+
     def _remove_link(self, a: int, b: int) -> None:
         """Remove a link if it exists (its end nodes stay nodes, as in networkx)."""
         n = self._n
@@ -2075,6 +2237,12 @@ class LinkGraph:
             if p >= 0 and self._bits[p >> 3] & (1 << (p & 7)):
                 self._bits[p >> 3] &= ~(1 << (p & 7)) & 0xFF
                 self._n_links -= 1
+                if self._vflag[a] & self._vflag[b] & _SEEN:  # pending again (unless failed)
+                    pi = self._pi
+                    assert pi is not None
+                    self._flush_live()  # first: p may wait there to be cleared
+                    live = _live_pair(self._live_at, self._live, pi.live_args(), p, True)
+                    self._live = _owned(live)
                 return
         row = self._extra.get(a)
         if row is not None and b in row:
@@ -2110,10 +2278,24 @@ class LinkGraph:
         pi = self._pi
         if pi is None or grid is None or not self._seen:
             self._tested_caps = n_caps
+            if pi is not None and len(new_v):  # their live bits, which the kernel sets else
+                self._live = _owned(
+                    _live_seen(
+                        self._live_at,
+                        self._live,
+                        pi.live_args(),
+                        new_v,
+                        np.frombuffer(self._vflag, np.uint8),
+                        np.frombuffer(self._bits, np.uint8),
+                        pi.indptr,
+                        pi.indices,
+                        pi.entry_pair,
+                    )
+                )
             return
         if not len(new_v) and not len(new_c) and self._tested_caps >= n_caps and oc is None:
             return
-        vv, cq, cs, cu, tested, n_pairs = _find_covered(
+        vv, cq, cs, cu, tested, n_pairs, live = _find_covered(
             caps,
             n_caps,
             _NO_CAPSULE if oc is None else oc,
@@ -2130,7 +2312,10 @@ class LinkGraph:
             new_c,
             _SCRATCH["gen"],
             TOL,
+            (self._live_at, self._live, pi.live_args(), self._unlive_ids()),
         )
+        self._unlive = array("q")
+        self._live = _owned(live)
         self._tested_caps = n_caps
         self.stats["candidates_tested"] += int(tested)
         self.stats["capsule_pairs"] += int(n_pairs)
@@ -2153,6 +2338,7 @@ class LinkGraph:
                 continue  # linked already, in the dict
             bits[p >> 3] |= 1 << (p & 7)
             added += 1
+            self._unlive.append(p)
             for u in (i, j):
                 if not vflag[u] & _IN_GRAPH:
                     vflag[u] |= _IN_GRAPH

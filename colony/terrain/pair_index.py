@@ -9,8 +9,13 @@ segments. Both need tables of the terrain alone, built here once per terrain, ke
   computes it (the explorer's link lengths are exactly those);
 - a uniform grid listing, per cell, the TPN pairs whose segments pass through it, as their two
   vertices (CSR over cells; a padded supercover walk per segment, so every cell a segment meets
-  lists it). The vertices rather than the pair index, so that a query reads a cell's entries in
-  order and drops most of them (a vertex not seen) without touching the pair tables;
+  lists it). Each entry holds the pair's two vertices and its index, so that a query reads what
+  it tests in one row rather than searching TPN for the pair (random reads, which dominate on a
+  large terrain whose tables outgrow the caches);
+- the inverse of that grid: per pair, its entries in the grid as (cell, index in the cell)
+  (CSR over pairs; read in a row when an explorer sets or clears a pair's bits), so that an
+  explorer can keep bits over the entries of the cells it needs (its pairs with both vertices
+  seen and no link) and a query reads only the entries whose bit is set (`colony.explorer.links`);
 - per edge, the bounding box of its end points and of the vertices in its TPI column (a cut
   node's candidate segments all lie in it, up to the cut node's offset off the edge);
 - the vertex coordinates and ring neighbours as contiguous arrays, and a dict from a vertex's
@@ -132,7 +137,11 @@ class PairIndex:
         ch: Cell height.
         pad: Padding of the walks (a hair, against rounding at cell borders).
         cell_ptr: ``(ncols * nrows + 1,)`` int64 CSR offsets of the cells.
-        cell_ij: ``(entries, 2)`` int32: the two vertices of each pair listed in each cell.
+        cell_ij: ``(entries, 3)`` int32: the two vertices and the index of each pair listed in
+            each cell.
+        pair_ptr: ``(m + 1,)`` int64 CSR offsets of the pairs into ``pair_cells``.
+        pair_cells: ``(entries, 2)`` int32: each pair's entries of ``cell_ij`` (in its walk's
+            order) as their cell and their index in the cell.
         at: Point ``(x, y)`` -> vertex index, or a tuple of indices where several share it.
         take_stamp: ``(m,)`` int64 scratch.
     """
@@ -157,6 +166,8 @@ class PairIndex:
     pad: float
     cell_ptr: np.ndarray
     cell_ij: np.ndarray
+    pair_ptr: np.ndarray
+    pair_cells: np.ndarray
     at: dict[tuple[float, float], Any]
     take_stamp: np.ndarray
 
@@ -164,6 +175,11 @@ class PairIndex:
     def n_pairs(self) -> int:
         """Number of TPN pairs."""
         return int(self.pairs.shape[0])
+
+    def live_args(self) -> tuple[Any, ...]:
+        """The grid and its inverse for the live bits' kernels: ``(cell_ptr, pair_ptr,
+        pair_cells)``."""
+        return (self.cell_ptr, self.pair_ptr, self.pair_cells)
 
     def kernel_args(self) -> tuple[Any, ...]:
         """The TPN tables as one argument of the link graph's kernels: ``(indptr, indices,
@@ -220,12 +236,27 @@ def _build(terrain: Terrain) -> PairIndex:
     nrows = max(1, min(_MAX_SIDE, math.ceil(height / cell))) if cell > 0 else 1
     cw, ch = max(width, 1e-300) / ncols, max(height, 1e-300) / nrows
     pad = 1e-9 * max(1.0, width, height)
-    cell_ptr, cell_ij = _segment_grid(pairs, vx, vy, ncols, nrows, cw, ch, pad)
+    cell_ptr, cell_ij, pair_ptr, pair_cells = _segment_grid(
+        pairs, vx, vy, ncols, nrows, cw, ch, pad
+    )
     at: dict[tuple[float, float], Any] = {}
     for v, p in enumerate(zip(vx.tolist(), vy.tolist(), strict=True)):
         old = at.get(p)
         at[p] = v if old is None else (*((old,) if isinstance(old, int) else old), v)
-    for arr in (indptr, indices, pairs, entry_pair, lengths, vx, vy, edge_box, cell_ptr, cell_ij):
+    for arr in (
+        indptr,
+        indices,
+        pairs,
+        entry_pair,
+        lengths,
+        vx,
+        vy,
+        edge_box,
+        cell_ptr,
+        cell_ij,
+        pair_ptr,
+        pair_cells,
+    ):
         arr.setflags(write=False)
     m = int(pairs.shape[0])
     return PairIndex(
@@ -249,6 +280,8 @@ def _build(terrain: Terrain) -> PairIndex:
         pad=pad,
         cell_ptr=cell_ptr,
         cell_ij=cell_ij,
+        pair_ptr=pair_ptr,
+        pair_cells=pair_cells,
         at=at,
         take_stamp=np.zeros(m, dtype=np.int64),
     )
@@ -319,24 +352,32 @@ def segment_cells(x0, y0, x1, y1, ncols, nrows, cw, ch, pad, out):  # pragma: no
 
 @njit
 def _segment_grid(pairs, vx, vy, ncols, nrows, cw, ch, pad):  # pragma: no cover - compiled
+    """``(cell_ptr, cell_ij, pair_ptr, pair_cells)``: the grid's CSR over cells and its inverse
+    (each pair's entries as (cell, index in the cell), in its walk's order)."""
     m = pairs.shape[0]
     ncell = ncols * nrows
     buf = np.empty(3 * (ncols + nrows) + 8, dtype=np.int64)
     count = np.zeros(ncell + 1, dtype=np.int64)
+    pair_ptr = np.zeros(m + 1, dtype=np.int64)
     for p in range(m):
         i, j = pairs[p, 0], pairs[p, 1]
         k = segment_cells(vx[i], vy[i], vx[j], vy[j], ncols, nrows, cw, ch, pad, buf)
+        pair_ptr[p + 1] = pair_ptr[p] + k
         for q in range(k):
             count[buf[q] + 1] += 1
     for c in range(ncell):
         count[c + 1] += count[c]
     fill = count[:ncell].copy()
-    out = np.empty((count[ncell], 2), dtype=np.int32)
+    out = np.empty((count[ncell], 3), dtype=np.int32)
+    pair_cells = np.empty((count[ncell], 2), dtype=np.int32)
     for p in range(m):
         i, j = pairs[p, 0], pairs[p, 1]
         k = segment_cells(vx[i], vy[i], vx[j], vy[j], ncols, nrows, cw, ch, pad, buf)
         for q in range(k):
             out[fill[buf[q]], 0] = i
             out[fill[buf[q]], 1] = j
+            out[fill[buf[q]], 2] = p
+            pair_cells[pair_ptr[p] + q, 0] = buf[q]
+            pair_cells[pair_ptr[p] + q, 1] = fill[buf[q]] - count[buf[q]]
             fill[buf[q]] += 1
-    return count, out
+    return count, out, pair_ptr, pair_cells
