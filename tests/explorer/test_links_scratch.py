@@ -19,10 +19,8 @@ from hypothesis import strategies as st
 
 from colony.explorer import Explorer, ExplorerStatus, LinkState
 from colony.explorer.links import coverage_of_segments, link_graph
-from colony.terrain import generate_terrain
 from colony.terrain.pair_index import math_dist
-from tests.explorer.test_links_compact import PARAMS, _free_point
-from tests.terrain._random_terrain import random_terrain
+from tests.explorer.test_links_compact import _free_point, _terrain
 
 
 def _walk(terrain, seed: int, steps: int, ratio: float) -> Explorer:
@@ -91,13 +89,7 @@ def _expected(ex: Explorer) -> dict[tuple[int, int], bool]:
     ratio=st.sampled_from([3.0, 10.0, 25.0]),
 )
 def test_links_equal_their_definition_from_scratch(kind, seed, steps, ratio):
-    if kind == "generated":
-        terrain = generate_terrain(PARAMS, seed)
-    else:
-        terrain = random_terrain(
-            seed, 300.0, 300.0, cells=4, snap=5.0 if kind == "snapped" else None
-        )
-    ex = _walk(terrain, seed, steps, ratio)
+    ex = _walk(_terrain(kind, seed), seed, steps, ratio)
     links = ex.links
     links.verify_all()  # trail links are checked lazily; the oracle checks every segment
     want = _expected(ex)
