@@ -123,30 +123,45 @@ class KnownParts:
     def _edges_along(self, ax: float, ay: float, bx: float, by: float) -> dict[int, None]:
         """The explored edges of the crossed tiles segment a-b touches (first seen first)."""
         if self._buf is not None:
-            estate = self._estate_view()
-            while True:
-                _, n, _ = _known_blocks(
-                    ax,
-                    ay,
-                    bx,
-                    by,
-                    self._buf,
-                    self._nxt,
-                    estate,
-                    0.0,
-                    0.0,
-                    0.0,
-                    False,
-                    self._out,
-                    self._hits,
-                    False,
-                )
-                if n != _FULL_OUT:
-                    break
-                self._out = np.empty(2 * len(self._out), dtype=np.int64)
+            _, n, _ = self._walk(ax, ay, bx, by, None, False)
             if n >= 0:
                 return dict.fromkeys(self._out[:n].tolist())
         return self._edges_along_py(ax, ay, bx, by)
+
+    def _walk(
+        self,
+        ax: float,
+        ay: float,
+        bx: float,
+        by: float,
+        skip: tuple[float, float] | None,
+        test_full: bool,
+    ) -> tuple[int, int, int]:
+        """`_known_blocks` into ``_out`` and ``_hits``, grown until they hold its answer."""
+        estate = self._estate_view()
+        kx, ky, has = (float(skip[0]), float(skip[1]), True) if skip else (0.0, 0.0, False)
+        eps = self._eps if test_full else 0.0
+        while True:
+            got = _known_blocks(
+                ax,
+                ay,
+                bx,
+                by,
+                self._buf,
+                self._nxt,
+                estate,
+                eps,
+                kx,
+                ky,
+                has,
+                self._out,
+                self._hits,
+                test_full,
+            )
+            if got[1] != _FULL_OUT:
+                return got
+            self._out = np.empty(2 * len(self._out), dtype=np.int64)
+            self._hits = np.empty(2 * len(self._hits), dtype=np.int64)
 
     def _estate_view(self) -> np.ndarray:
         """The memory's edge states as a ``uint8`` view of its own bytes (no copy)."""
@@ -189,29 +204,7 @@ class KnownParts:
             return None
         self.tests += 1
         if self._buf is not None:
-            estate = self._estate_view()
-            kx, ky, has = (float(skip[0]), float(skip[1]), True) if skip else (0.0, 0.0, False)
-            while True:
-                got, n_part, n_hits = _known_blocks(
-                    ax,
-                    ay,
-                    bx,
-                    by,
-                    self._buf,
-                    self._nxt,
-                    estate,
-                    self._eps,
-                    kx,
-                    ky,
-                    has,
-                    self._out,
-                    self._hits,
-                    True,
-                )
-                if n_part != _FULL_OUT:
-                    break
-                self._out = np.empty(2 * len(self._out), dtype=np.int64)
-                self._hits = np.empty(2 * len(self._hits), dtype=np.int64)
+            got, n_part, n_hits = self._walk(ax, ay, bx, by, skip, True)
             if n_part >= 0:
                 # Fully explored edges were tested in the walk; partly explored ones here.
                 if got >= 0:
