@@ -59,7 +59,8 @@ def _disc_params(
 
 def _slab(f0: np.ndarray, f1: np.ndarray, lo: np.ndarray, hi: np.ndarray):
     """Parameters t with ``lo <= f0 + f1 t <= hi`` (one linear constraint per row)."""
-    with np.errstate(divide="ignore", invalid="ignore"):
+    # A tiny f1 overflows to +-inf: the limit, what the rest expects (as for f1 == 0 below).
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         ta = (lo - f0) / f1
         tb = (hi - f0) / f1
     t0 = np.minimum(ta, tb)
