@@ -17,7 +17,14 @@ capsules of a polyline of one radius is its buffer). Chains lying wholly inside 
 (most of them once foragers walk known ground: 81 % on valley.toml) are dropped by one prepared
 ``contains`` test instead of being united; uniting them would change the union only by rounding
 (coverage equal to within an ulp or so); a chain whose bounding box (widened by its radius)
-lies in the union is dropped before its buffer is even made. The explored free area is the
+lies in the union is dropped before its buffer is even made. A forager's open capsule grows
+along its line between two turning points: when its start and radius are those of the open
+capsule united for the same group last time and that one's end lies on it, only the stretch
+from that end on is united (`_open_stretch`; the two capsules' union is the whole capsule).
+Uniting the whole capsule again would lay its sides over the last one's, a rounding apart, and
+GEOS's floating-point noding then fails its check and redoes the overlay with snapping, about 3
+times the cost (most of the union's cost on a large terrain whose foragers are still exploring).
+The explored free area is the
 union's area inside the terrain's rectangle (a rectangle clip) less its area inside each obstacle
 part (the obstacles within the rectangle, as disjoint polygons), each part's share measured again
 only when a united piece meets it and the union did not cover it yet (to within rounding, 1e-12 of
@@ -169,6 +176,32 @@ def _buffers(rows: np.ndarray, first: np.ndarray, last: np.ndarray, quad_segs: i
     return shapely.buffer(geoms, radii, quad_segs=quad_segs)
 
 
+def _open_stretch(
+    last: tuple[float, ...] | None, row: tuple[float, ...]
+) -> tuple[float, ...] | None:
+    """What of an open capsule ``row`` is left to unite, ``last`` (or None) being the one united
+    for the same forager the time before.
+
+    The capsule from the last end on when both start at the same point with the same radius and
+    the last end lies on ``row``'s segment (to within ``1e-9`` of the coordinates' scale): the
+    union of the last capsule and that stretch is ``row``'s capsule. None when ``row`` is
+    ``last``; ``row`` itself otherwise.
+    """
+    if last is None or last[0] != row[0] or last[1] != row[1] or last[4] != row[4]:
+        return row
+    if last == row:
+        return None
+    ax, ay, qx, qy, bx, by = row[0], row[1], last[2], last[3], row[2], row[3]
+    ux, uy, vx, vy = bx - ax, by - ay, qx - ax, qy - ay
+    length2 = ux * ux + uy * uy
+    along = ux * vx + uy * vy
+    scale = max(1.0, abs(ax), abs(ay), abs(bx), abs(by))
+    off_line = abs(ux * vy - uy * vx)  # |u x v| = |u| * distance of the last end from the line
+    if 0.0 <= along <= length2 and off_line <= 1e-9 * scale * math.sqrt(length2):
+        return (qx, qy, bx, by, row[4])
+    return row
+
+
 class CoverageTracker:
     """The union of explored areas, kept incrementally (see the module docstring).
 
@@ -186,6 +219,7 @@ class CoverageTracker:
         shapely.prepare(self.free)
         self.free_area = float(self.free.area)
         self._seen: set[tuple[float, ...]] = set()
+        self._open: dict[int, tuple[float, ...]] = {}  # group -> open capsule united last
         self._union: Any = None
         self.value = 0.0
         # The explored free area is measured as the union's area in the rectangle less its area
@@ -220,11 +254,13 @@ class CoverageTracker:
         """Unite several foragers' capsules at once: ``(closed rows, open capsule or None)``.
 
         A forager's open capsule usually continues its last closed one, so it is chained with
-        them (one buffer) but not remembered, since it grows.
+        them (one buffer) but not remembered, since it grows; groups are matched by position from
+        call to call (one per forager, in a fixed order), so that of an open capsule that only
+        grew since the last call only the new stretch is united (`_open_stretch`).
         """
         fresh: list[tuple[float, ...]] = []
         starts = []
-        for capsules, open_row in groups:
+        for group, (capsules, open_row) in enumerate(groups):
             starts.append(len(fresh))
             rows = np.asarray(capsules, dtype=np.float64).reshape(-1, 5)
             for row in map(tuple, rows.tolist()):
@@ -232,7 +268,11 @@ class CoverageTracker:
                     self._seen.add(row)
                     fresh.append(row)
             if open_row is not None:
-                fresh.append(tuple(np.asarray(open_row, dtype=np.float64).reshape(5).tolist()))
+                row = tuple(np.asarray(open_row, dtype=np.float64).reshape(5).tolist())
+                stretch = _open_stretch(self._open.get(group), row)
+                self._open[group] = row
+                if stretch is not None:
+                    fresh.append(stretch)
         if not fresh:
             return
         rows = np.array(fresh, dtype=np.float64)

@@ -14,6 +14,8 @@ import mesa
 import numpy as np
 import pytest
 import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from shapely.geometry import LineString, Point
 
 from colony.community.food import FoodSupply
@@ -23,6 +25,7 @@ from colony.community.metrics import (
     _chain_boxes,
     _chains,
     _keep_chains,
+    _open_stretch,
 )
 from colony.community.model import ColonyModel, make_terrain
 from colony.community.strategies import (
@@ -302,6 +305,87 @@ def test_pieces_inside_the_union_leave_it_as_it_is():
 
 
 # ---------------------------------------------------------------------- goals
+
+
+def test_of_an_open_capsule_that_only_grew_the_new_stretch_is_united():
+    row = (10.0, 20.0, 50.0, 20.0, 5.0)
+    assert _open_stretch(None, row) == row
+    assert _open_stretch(row, row) is None
+    assert _open_stretch((10.0, 20.0, 30.0, 20.0, 5.0), row) == (30.0, 20.0, 50.0, 20.0, 5.0)
+    assert _open_stretch((10.0, 20.0, 10.0, 20.0, 5.0), row) == (10.0, 20.0, 50.0, 20.0, 5.0)
+    assert _open_stretch((10.0, 20.0, 30.0, 20.0, 4.0), row) == row  # another radius
+    assert _open_stretch((11.0, 20.0, 30.0, 20.0, 5.0), row) == row  # another start: a turn
+    assert _open_stretch((10.0, 20.0, 30.0, 20.1, 5.0), row) == row  # the last end off the line
+    assert _open_stretch((10.0, 20.0, 60.0, 20.0, 5.0), row) == row  # past the end: shrank
+    assert _open_stretch((10.0, 20.0, 0.0, 20.0, 5.0), row) == row  # behind the start
+
+
+def walk_groups(start, legs, every: int, radius: float = 25.0) -> list:
+    """One forager's coverage groups, every ``every`` steps, for a walk of straight legs
+    ``(velocity, steps)`` from ``start`` (positions summed step by step, as a forager moves):
+    the closed capsules since the last call and the open one (last turn to the position)."""
+    turn = pos = np.asarray(start, dtype=np.float64)
+    closed, groups, sent, step = [], [], 0, 0
+    for velocity, steps in legs:
+        for _ in range(steps):
+            pos = pos + velocity
+            step += 1
+            if step % every == 0:
+                groups.append(
+                    (np.array(closed[sent:]).reshape(-1, 5), np.array([*turn, *pos, radius]))
+                )
+                sent = len(closed)
+        closed.append([*turn, *pos, radius])  # a turning point: the capsule closes
+        turn = pos
+    return groups
+
+
+legs_strategy = st.lists(
+    st.tuples(
+        st.floats(-4.0, 4.0, allow_nan=False),
+        st.floats(-4.0, 4.0, allow_nan=False),
+        st.integers(1, 40),
+    ),
+    min_size=1,
+    max_size=6,
+)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    start=st.tuples(st.floats(0.0, 3000.0), st.floats(0.0, 3000.0)),
+    legs=legs_strategy,
+    every=st.integers(1, 12),
+)
+def test_a_walk_united_stretch_by_stretch_covers_its_capsules(start, legs, every):
+    """The union kept with open capsules united stretch by stretch is the union of the walk's
+    whole capsules (shapely's union of each capsule's buffer) up to how buffers approximate
+    discs at turning points (chords of one circle taken at other angles); along one straight
+    leg, a single growing capsule, exactly (up to rounding)."""
+    legs = [(np.array([vx, vy]), n) for vx, vy, n in legs]
+    groups = walk_groups(start, legs, every)
+    if not groups:
+        return
+    tracker = CoverageTracker(Terrain.from_polygons([], 4000.0, 4000.0))
+    for group in groups:
+        tracker.add_groups([group])
+    rows = [r for caps, _ in groups for r in caps.tolist()] + [groups[-1][1].tolist()]
+    whole = shapely.union_all(
+        [
+            LineString([r[0:2], r[2:4]]).buffer(r[4], quad_segs=8)
+            if r[0:2] != r[2:4]
+            else Point(r[0:2]).buffer(r[4], quad_segs=8)
+            for r in rows
+        ]
+    )
+    got = tracker.explored
+    if len(legs) == 1 or len(rows) == 1:
+        assert got.symmetric_difference(whole).area <= 1e-9 * whole.area
+    # Each turning point's disc is drawn by other chords, a sliver of at most about 1 - the
+    # 32-gon's share of the disc (0.6 %) of a disc each; the leg bands agree exactly.
+    disc = math.pi * 25.0**2
+    assert got.symmetric_difference(whole).area <= 1e-9 * whole.area + 0.007 * disc * len(rows)
+    assert got.area == pytest.approx(whole.area, rel=0.007 * len(rows) * disc / whole.area + 1e-9)
 
 
 def test_first_uncovered_is_the_memory_test_point_by_point():
