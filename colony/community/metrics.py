@@ -9,31 +9,30 @@ the *true optimum* `Terrain.shortest_path` from the pickup point to the nest.
 **Coverage.** Fraction of the terrain's free area inside the union of the explored areas of all
 foragers. A forager's explored area is its memory's capsules (closed ones and the open one) when
 its strategy keeps a `TerrainMemory`, else the capsules of its own trajectory with its view radius
-(what it has looked at). `CoverageTracker` keeps the union incrementally with shapely: capsule
-rows it has already united are remembered (a set of 5-tuples, so capsules merged into several
-memories by map sharing are united once), new rows are grouped into chains (consecutive rows
-sharing an end point and a radius), each chain is one ``LineString.buffer`` (the union of the
-capsules of a polyline of one radius is its buffer). Chains lying wholly inside the union already
-(most of them once foragers walk known ground: 81 % on valley.toml) are dropped by one prepared
-``contains`` test instead of being united; uniting them would change the union only by rounding
-(coverage equal to within an ulp or so); a chain whose bounding box (widened by its radius)
-lies in the union is dropped before its buffer is even made. A forager's open capsule grows
-along its line between two turning points: when its start and radius are those of the open
-capsule united for the same group last time and that one's end lies on it, only the stretch
-from that end on is united (`_open_stretch`; the two capsules' union is the whole capsule).
-Uniting the whole capsule again would lay its sides over the last one's, a rounding apart, and
-GEOS's floating-point noding then fails its check and redoes the overlay with snapping, about 3
-times the cost (most of the union's cost on a large terrain whose foragers are still exploring).
-The explored free area is the
-union's area inside the terrain's rectangle (a rectangle clip) less its area inside each obstacle
-part (the obstacles within the rectangle, as disjoint polygons), each part's share measured again
-only when a united piece meets it and the union did not cover it yet (to within rounding, 1e-12 of
-its area; a covered part stays covered): exact in real arithmetic, equal to intersecting
-the union with the whole free space up to rounding (about 1e-15), at a cost that does not grow
-with the number of obstacles. Buffers approximate each disc by a polygon of
-``4 * quad_segs`` sides (default 32), so coverage is low by at most about 0.6 % of the explored
-area. The model updates it every ``coverage_every`` steps and at the end (reporting the last
-value in between).
+(what it has looked at). `CoverageTracker` keeps the union incrementally with shapely: capsule rows
+it has already united are remembered (a set of 5-tuples, so capsules merged into several memories by
+map sharing are united once), new rows are grouped into chains (consecutive rows sharing an end
+point and a radius), each chain is one ``LineString.buffer`` (the union of the capsules of a
+polyline of one radius is its buffer). Chains lying wholly inside the union already (most of them
+once foragers walk known ground: 81 % on valley.toml) are dropped by one prepared ``contains`` test
+instead of being united; uniting them would change the union only by rounding (coverage equal to
+within an ulp or so); a chain whose bounding box (widened by its radius) lies in the union is
+dropped before its buffer is even made. A forager's open capsule grows along its line between two
+turning points: when its start and radius are those of the open capsule united for the same group
+last time and that one's end lies on it, only the stretch from that end on is united
+(`_open_stretch`; the two capsules' union is the whole capsule), and so is only the last stretch of
+the closed capsule it becomes at the next turning point. Uniting the whole capsule again would lay
+its sides over the last one's, a rounding apart, and GEOS's floating-point noding then fails its
+check and redoes the overlay with snapping, about 3 times the cost (most of the union's cost on a
+large terrain whose foragers are still exploring). The explored free area is the union's area inside
+the terrain's rectangle (a rectangle clip) less its area inside each obstacle part (the obstacles
+within the rectangle, as disjoint polygons), each part's share measured again only when a united
+piece meets it and the union did not cover it yet (to within rounding, 1e-12 of its area; a covered
+part stays covered): exact in real arithmetic, equal to intersecting the union with the whole free
+space up to rounding (about 1e-15), at a cost that does not grow with the number of obstacles.
+Buffers approximate each disc by a polygon of ``4 * quad_segs`` sides (default 32), so coverage is
+low by at most about 0.6 % of the explored area. The model updates it every ``coverage_every`` steps
+and at the end (reporting the last value in between).
 
 **Efficiency.** Food delivered per unit of distance walked by the colony, and per forager-step.
 """
@@ -263,13 +262,19 @@ class CoverageTracker:
         for group, (capsules, open_row) in enumerate(groups):
             starts.append(len(fresh))
             rows = np.asarray(capsules, dtype=np.float64).reshape(-1, 5)
+            # The first new closed capsule is usually the open one closing: its stretches up
+            # to the last open end are united already.
+            was_open = self._open.pop(group, None)
             for row in map(tuple, rows.tolist()):
                 if row not in self._seen:
                     self._seen.add(row)
-                    fresh.append(row)
+                    stretch = row if was_open is None else _open_stretch(was_open, row)
+                    was_open = None
+                    if stretch is not None:
+                        fresh.append(stretch)
             if open_row is not None:
                 row = tuple(np.asarray(open_row, dtype=np.float64).reshape(5).tolist())
-                stretch = _open_stretch(self._open.get(group), row)
+                stretch = _open_stretch(was_open, row)
                 self._open[group] = row
                 if stretch is not None:
                     fresh.append(stretch)
