@@ -69,6 +69,9 @@ class FoodPatch:
     regrown: int = 0
     taken: int = 0
     _growth: float = field(default=0.0, repr=False)
+    # The supply's running totals ``[units left, units regrown]``, shared by its patches, so
+    # that the totals the model reads every step cost nothing however many patches there are.
+    _tally: list[int] | None = field(default=None, repr=False, compare=False)
 
     def regrow(self) -> int:
         """One step of regrowth; returns the units added."""
@@ -84,6 +87,9 @@ class FoodPatch:
             self._growth = 0.0
         self.quantity += add
         self.regrown += add
+        if self._tally is not None:
+            self._tally[0] += add
+            self._tally[1] += add
         return add
 
     def take(self, amount: int) -> int:
@@ -91,6 +97,8 @@ class FoodPatch:
         got = max(0, min(int(amount), self.quantity))
         self.quantity -= got
         self.taken += got
+        if self._tally is not None:
+            self._tally[0] -= got
         return got
 
 
@@ -238,6 +246,11 @@ class FoodSupply:
             FoodPatch(i, (float(p[0]), float(p[1])), int(quantity), int(quantity), float(regrowth))
             for i, p in enumerate(positions)
         ]
+        self._tally = [sum(p.quantity for p in self.patches), 0]
+        for p in self.patches:
+            p._tally = self._tally
+        # Only these regrow: a step of regrowth skips the rest (all of them, most often).
+        self._regrowing = [p for p in self.patches if p.regrowth > 0.0]
         self.unreachable = tuple(unreachable)
         self._xy = np.array([p.position for p in self.patches], dtype=np.float64).reshape(-1, 2)
         self._xs = self._xy[:, 0].tolist()
@@ -259,21 +272,21 @@ class FoodSupply:
     @property
     def remaining(self) -> int:
         """Units left on the patches."""
-        return sum(p.quantity for p in self.patches)
+        return self._tally[0]
 
     @property
     def regrown(self) -> int:
         """Units regrown so far."""
-        return sum(p.regrown for p in self.patches)
+        return self._tally[1]
 
     @property
     def regrows(self) -> bool:
         """Whether any patch regrows."""
-        return any(p.regrowth > 0 for p in self.patches)
+        return bool(self._regrowing)
 
     def regrow(self) -> int:
         """One step of regrowth of every patch; returns the units added."""
-        return sum(p.regrow() for p in self.patches)
+        return sum(p.regrow() for p in self._regrowing) if self._regrowing else 0
 
     def visible_from(self, terrain: Terrain, point: Any, radius: float) -> list[int]:
         """Ids of the patches seen from ``point``: within ``radius`` on a free sight line.

@@ -126,3 +126,21 @@ def test_supply_features_carry_the_counts():
         "regrown": 0,
         "regrowth": 0.5,
     }
+
+
+@pytest.mark.parametrize("regrowth", [0.0, 0.3])
+def test_supply_totals_are_the_sums_over_the_patches(regrowth):
+    """The running totals the model reads every step: what summing over the patches gives,
+    after any takes and regrowth steps."""
+    rng = np.random.default_rng(4)
+    supply = FoodSupply([(float(i), 1.0) for i in range(7)], quantity=5, regrowth=regrowth)
+    assert supply.regrows == (regrowth > 0)
+    for _ in range(60):
+        if rng.random() < 0.5:
+            supply[int(rng.integers(7))].take(int(rng.integers(0, 4)))
+        added = supply.regrow()
+        assert supply.remaining == sum(p.quantity for p in supply.patches)
+        assert supply.regrown == sum(p.regrown for p in supply.patches)
+        assert added >= 0
+    assert supply.initial == 35
+    assert (supply.regrown > 0) == (regrowth > 0)
