@@ -22,11 +22,17 @@ kernels loaded, first calls made). Each measure is then a ratio of mean costs in
 1. **Boids.** The reference workload's mean cost per forager-step, in Boids agent-steps
    (target <= 1.0).
 2. **Area.** The same 50 foragers (speed, view radius) on a terrain of 16 x the area at the same
-   density: width and height x 4, and the generator's obstacle counts (``circles``,
-   ``max_failures``) x 16, as ``terrain_bench`` makes its 16 x terrains; food patches x 16 (same
-   quantity each) and the least nest distance of a patch kept at its 1 x value (80), so patches
-   lie as densely round the nest. Mean cost per forager-step at 16 x over at 1 x, both over the
-   steps both ran (target <= 1.3). The 1 x run is the reference run (the two run in lockstep).
+   density: the reference terrain tiled 4 x 4 (`tiled_model`: every obstacle copied into each
+   tile), the food patches likewise (16 x as many, same quantity each) and the nest at its place
+   in tile (2, 2), so the density of obstacles and of food is exactly the reference's and so is
+   the ground round the nest; only the area grows. Mean cost per forager-step at 16 x over at
+   1 x, both over the steps both ran (target <= 1.3). The 1 x run is the reference run (the runs
+   go in lockstep). Printed beside it, not the target: the same ratio for a *generated* 16 x
+   terrain (width and height x 4, the generator's ``circles`` and ``max_failures`` x 16, as
+   ``terrain_bench`` makes its 16 x terrains; food patches x 16 with the least nest distance kept
+   at its 1 x value), with both terrains' obstacle shares: that terrain is another draw, and
+   on valley.toml a denser one (obstacles cover 13.5 % of it against 11.3 % of the reference),
+   so it measures a different terrain as much as a larger one.
 3. **Foragers.** The reference workload with 200 foragers over the same with 10, run in lockstep,
    over the steps both ran (the 200 deliver all the food sooner and stop: the common steps are
    the 200-forager run's) (target <= 1.2).
@@ -85,6 +91,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import shapely
 from mesa.examples.basic.boid_flockers.model import BoidFlockers
 
 from benchmarks import Table
@@ -113,6 +120,7 @@ __all__ = [
     "run_steps",
     "scaled_params",
     "targets_section",
+    "tiled_model",
     "warm_up",
 ]
 
@@ -131,6 +139,7 @@ CHUNK = 20
 """Colony steps of each model between two metronome ticks."""
 
 AREA_SCALE = 4
+"""Tiles (and generator scale) per side of the 16 x area terrain."""
 FEW, MANY = 10, 200
 HALF_PARAMS = TerrainParams(width=4500.0, height=4500.0, circles=1250, max_failures=5000)
 """``memory_bench``'s terrain of about 10,000 vertices (seed `HALF_SEED`)."""
@@ -192,6 +201,47 @@ def scaled_params(params: TerrainParams, scale: float) -> TerrainParams:
     )
 
 
+def _prepared(model: ColonyModel) -> ColonyModel:
+    _ = model.terrain.grid, model.terrain.visibility, pair_index(model.terrain)
+    return model
+
+
+def tiled_model(model: ColonyModel, tiles: int, *, steps: int = STEPS) -> ColonyModel:
+    """``model``'s workload on its terrain tiled ``tiles`` x ``tiles``: ``tiles**2`` x the area
+    at exactly its density.
+
+    Every obstacle and food patch is copied into each tile (patches with their initial
+    quantity), the nest is put at its place in tile ``(tiles // 2, tiles // 2)``; the foragers,
+    their strategy, sharing and seed are the model's. The shared tables are built here.
+    """
+    t = model.terrain
+    w, h = float(t.width), float(t.height)
+    shifts = [(i * w, j * h) for i in range(tiles) for j in range(tiles)]
+    obstacles = np.asarray(t.obstacles, dtype=object)
+    polygons = [
+        g
+        for shift in shifts
+        for g in shapely.transform(obstacles, functools.partial(np.add, shift))
+    ]
+    terrain = Terrain.from_polygons(polygons, tiles * w, tiles * h)
+    k = tiles // 2
+    nest = (model.nest[0] + k * w, model.nest[1] + k * h)
+    food = [
+        (p.position[0] + dx, p.position[1] + dy) for dx, dy in shifts for p in model.food.patches
+    ]
+    return _prepared(
+        ColonyModel.from_scenario(
+            _scenario(),
+            foragers=model.n_foragers,
+            strategy=STRATEGY,
+            max_steps=steps,
+            terrain=terrain,
+            nest=nest,
+            food_positions=food,
+        )
+    )
+
+
 def reference_model(
     *, foragers: int = FORAGERS, steps: int = STEPS, scale: float = 1.0
 ) -> ColonyModel:
@@ -214,11 +264,11 @@ def reference_model(
                 else max(2.0 * colony.view_radius, 0.1 * min(t.width, t.height))
             ),
         }
-    model = ColonyModel.from_scenario(
-        scenario, foragers=foragers, strategy=STRATEGY, max_steps=steps, **extra
+    return _prepared(
+        ColonyModel.from_scenario(
+            scenario, foragers=foragers, strategy=STRATEGY, max_steps=steps, **extra
+        )
     )
-    _ = model.terrain.grid, model.terrain.visibility, pair_index(model.terrain)
-    return model
 
 
 @functools.cache
@@ -404,8 +454,22 @@ def measure_boids_and_fill(trace: Trace, boids: BoidsClock) -> tuple[list[Target
     return rows, details
 
 
-def measure_area(small: Trace, big: Trace, scale: float) -> tuple[list[Target], list[list]]:
-    """Target 2: cost per forager-step at ``scale**2`` x the area over at 1 x."""
+def _by_tenth(big: Trace, small: Trace | None, s: int) -> str:
+    tenth = max(1, s // 10)
+    ks = range(s // tenth)
+    if small is None:
+        return " ".join(f"{big.rel(k * tenth, (k + 1) * tenth):.2f}" for k in ks)
+    return " ".join(
+        f"{big.rel(k * tenth, (k + 1) * tenth) / small.rel(k * tenth, (k + 1) * tenth):.2f}"
+        for k in ks
+    )
+
+
+def measure_area(
+    small: Trace, big: Trace, scale: float, generated: Trace | None = None
+) -> tuple[list[Target], list[list]]:
+    """Target 2: cost per forager-step at ``scale**2`` x the area (the tiled terrain) over at
+    1 x; ``generated``: the run on a generated terrain of that area, printed beside it."""
     s = min(small.steps, big.steps)
     ratio = big.rel(0, s) / small.rel(0, s)
     area = round(scale * scale)
@@ -415,52 +479,60 @@ def measure_area(small: Trace, big: Trace, scale: float) -> tuple[list[Target], 
             ratio,
             1.3,
             "<=",
-            f"over steps 0-{s}; raw CPU µs {big.us(0, s):.1f} vs {small.us(0, s):.1f}; food "
-            f"delivered {big.food_delivered} vs {small.food_delivered}",
+            f"terrain tiled {round(scale)} x {round(scale)}; over steps 0-{s}; raw CPU µs "
+            f"{big.us(0, s):.1f} vs {small.us(0, s):.1f}; food delivered {big.food_delivered} vs "
+            f"{small.food_delivered}",
         )
     ]
-    tenth = max(1, s // 10)
     details = [
         [f"{area}x area: steps run, food delivered", f"{big.steps}, {big.food_delivered}"],
         [f"{area}x area: CPU µs per forager-step (raw)", f"{big.us():.1f}"],
-        [
-            f"{area}x area: cost per forager-step in Boids units, by tenth",
-            " ".join(f"{big.rel(k * tenth, (k + 1) * tenth):.2f}" for k in range(s // tenth)),
-        ],
-        [
-            f"{area}x area / 1x, by tenth",
-            " ".join(
-                f"{big.rel(k * tenth, (k + 1) * tenth) / small.rel(k * tenth, (k + 1) * tenth):.2f}"
-                for k in range(s // tenth)
-            ),
-        ],
+        [f"{area}x area: cost per forager-step in Boids units, by tenth", _by_tenth(big, None, s)],
+        [f"{area}x area / 1x, by tenth", _by_tenth(big, small, s)],
     ]
+    if generated is not None:
+        g = min(small.steps, generated.steps)
+        details += [
+            [
+                f"{area}x area, generated terrain instead (not the target) / 1x",
+                f"{generated.rel(0, g) / small.rel(0, g):.2f} over steps 0-{g}; raw CPU µs "
+                f"{generated.us(0, g):.1f}; food delivered {generated.food_delivered}",
+            ],
+            [f"{area}x area, generated terrain / 1x, by tenth", _by_tenth(generated, small, g)],
+        ]
     return rows, details
 
 
 def area_runs(
     foragers: int, steps: int, boids: BoidsClock, scale: float = AREA_SCALE, chunk: int = CHUNK
-) -> tuple[Trace, Trace, list[list]]:
-    """The reference run and the run at ``scale**2`` x the area, in lockstep."""
+) -> tuple[Trace, Trace, Trace, list[list]]:
+    """The reference run, the run on its terrain tiled ``scale`` x ``scale`` (`tiled_model`) and
+    the run on a generated terrain of that area (`reference_model` at ``scale``), in lockstep."""
     start = time.perf_counter()
     small = reference_model(foragers=foragers, steps=steps)
-    big = reference_model(foragers=foragers, steps=steps, scale=scale)
+    big = tiled_model(small, round(scale), steps=steps)
+    drawn = reference_model(foragers=foragers, steps=steps, scale=scale)
     built = time.perf_counter() - start
-    traces = lockstep({"1x": small, "big": big}, steps, boids, chunk)
+    traces = lockstep({"1x": small, "tiled": big, "generated": drawn}, steps, boids, chunk)
+
+    def share(t: Terrain) -> str:
+        return f"{1 - t.free_area / (t.width * t.height):.3f}"
+
+    def size(t: Terrain) -> str:
+        return f"{t.n_vertices:,} ({t.n_obstacles})"
+
     details = [
         [
-            "terrains: vertices (obstacles) at 1x and at the big area",
-            f"{small.terrain.n_vertices:,} ({small.terrain.n_obstacles}), "
-            f"{big.terrain.n_vertices:,} ({big.terrain.n_obstacles})",
+            "terrains: vertices (obstacles) at 1x, tiled, generated",
+            f"{size(small.terrain)}, {size(big.terrain)}, {size(drawn.terrain)}",
         ],
         [
-            "terrains: obstacle share of the area at 1x, big",
-            f"{1 - small.terrain.free_area / (small.terrain.width * small.terrain.height):.3f}, "
-            f"{1 - big.terrain.free_area / (big.terrain.width * big.terrain.height):.3f}",
+            "terrains: obstacle share of the area at 1x, tiled, generated",
+            f"{share(small.terrain)}, {share(big.terrain)}, {share(drawn.terrain)}",
         ],
         ["terrains and shared tables built (wall s)", f"{built:.1f}"],
     ]
-    return traces["1x"], traces["big"], details
+    return traces["1x"], traces["tiled"], traces["generated"], details
 
 
 # ---------------------------------------------------------------------------- measure 3
@@ -870,10 +942,10 @@ def targets_section(quick: bool = False) -> list[Table]:
 
     boids = BoidsClock()
     start = time.perf_counter()
-    small, big, d_area = area_runs(FORAGERS, steps, boids)
-    timings.append(f"reference + 16x runs {time.perf_counter() - start:.0f} s")
+    small, big, drawn, d_area = area_runs(FORAGERS, steps, boids)
+    timings.append(f"reference + two 16x runs {time.perf_counter() - start:.0f} s")
     (boids_row, fill_row), d1 = measure_boids_and_fill(small, boids)
-    (area_row,), d2 = measure_area(small, big, AREA_SCALE)
+    (area_row,), d2 = measure_area(small, big, AREA_SCALE, drawn)
     rows += [boids_row, area_row]
     details += d1 + d2 + d_area
     timed("10 vs 200 foragers", lambda: measure_foragers(100 if quick else steps, BoidsClock()))

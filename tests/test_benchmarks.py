@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
+import shapely
 
 from benchmarks import format_table
 from benchmarks import profile as bench_profile
@@ -35,18 +37,41 @@ def _tiny_clock() -> tb.BoidsClock:
 
 def test_colony_targets_tiny() -> None:
     boids = _tiny_clock()
-    small, big, d_area = tb.area_runs(2, 6, boids, scale=1.25, chunk=3)
-    assert small.steps == big.steps == 6
+    small, big, drawn, d_area = tb.area_runs(2, 6, boids, scale=2, chunk=3)
+    assert small.steps == big.steps == drawn.steps == 6
     assert len(small.boids) == small.steps and all(b > 0 for b in small.boids)
     rows, details = tb.measure_boids_and_fill(small, boids)
     _check(rows, details)
-    rows, details = tb.measure_area(small, big, 1.25)
+    rows, details = tb.measure_area(small, big, 2, drawn)
     _check(rows, details + d_area)
+    assert any("generated terrain" in d[0] for d in details)
     rows, details = tb.measure_foragers(4, _tiny_clock(), few=2, many=3, chunk=2)
     _check(rows, details)
     table = tb._table(rows, details, ["a note"])
     text = format_table(table[0])
     assert "NOT met" in text or "met" in text
+
+
+def test_the_tiled_terrain_is_the_reference_at_the_same_density() -> None:
+    """`tiled_model`: k x k copies of the reference terrain and food, the nest in tile
+    (k // 2, k // 2): the obstacle share, vertex and food density are the reference's."""
+    small = tb.reference_model(foragers=3, steps=5)
+    big = tb.tiled_model(small, 3, steps=5)
+    t, u = small.terrain, big.terrain
+    assert (u.width, u.height) == (3 * t.width, 3 * t.height)
+    assert u.n_vertices == 9 * t.n_vertices and u.n_obstacles == 9 * t.n_obstacles
+    share = 1 - t.free_area / (t.width * t.height)
+    assert 1 - u.free_area / (u.width * u.height) == pytest.approx(share, rel=1e-12)
+    assert big.nest == (small.nest[0] + t.width, small.nest[1] + t.height)
+    assert len(big.food.patches) == 9 * len(small.food.patches)
+    assert big.food.remaining == 9 * small.food.remaining
+    # The middle tile is the reference terrain, moved.
+    middle = shapely.box(t.width, t.height, 2 * t.width, 2 * t.height)
+    there = shapely.union_all(list(u.obstacles)).intersection(middle)
+    back = shapely.transform(there, lambda c: c - np.array([t.width, t.height]))
+    here = shapely.union_all(list(t.obstacles))
+    assert back.symmetric_difference(here).area <= 1e-9 * here.area
+    assert big.n_foragers == small.n_foragers
 
 
 def test_tables_target_tiny() -> None:
