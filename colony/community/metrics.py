@@ -24,15 +24,18 @@ last time and that one's end lies on it, only the stretch from that end on is un
 the closed capsule it becomes at the next turning point. Uniting the whole capsule again would lay
 its sides over the last one's, a rounding apart, and GEOS's floating-point noding then fails its
 check and redoes the overlay with snapping, about 3 times the cost (most of the union's cost on a
-large terrain whose foragers are still exploring). The explored free area is the union's area inside
-the terrain's rectangle (a rectangle clip) less its area inside each obstacle part (the obstacles
-within the rectangle, as disjoint polygons), each part's share measured again only when a united
-piece meets it and the union did not cover it yet (to within rounding, 1e-12 of its area; a covered
-part stays covered): exact in real arithmetic, equal to intersecting the union with the whole free
-space up to rounding (about 1e-15), at a cost that does not grow with the number of obstacles.
-Buffers approximate each disc by a polygon of ``4 * quad_segs`` sides (default 32), so coverage is
-low by at most about 0.6 % of the explored area. The model updates it every ``coverage_every`` steps
-and at the end (reporting the last value in between).
+large terrain whose foragers are still exploring). For the same reason the buffers' vertices are put
+on a grid of a power of two near 1e-12 of the terrain's size: the corners of a stretch and the side
+ends of the piece before it, computed from directions a rounding apart, are then one vertex (they
+move by half a grid step at most). The explored free area is the union's area inside the terrain's
+rectangle (a rectangle clip) less its area inside each obstacle part (the obstacles within the
+rectangle, as disjoint polygons), each part's share measured again only when a united piece meets it
+and the union did not cover it yet (to within rounding, 1e-12 of its area; a covered part stays
+covered): exact in real arithmetic, equal to intersecting the union with the whole free space up to
+rounding (about 1e-15), at a cost that does not grow with the number of obstacles. Buffers
+approximate each disc by a polygon of ``4 * quad_segs`` sides (default 32), so coverage is low by at
+most about 0.6 % of the explored area. The model updates it every ``coverage_every`` steps and at
+the end (reporting the last value in between).
 
 **Efficiency.** Food delivered per unit of distance walked by the colony, and per forager-step.
 """
@@ -238,7 +241,15 @@ class CoverageTracker:
         self._covered = np.zeros(len(self._parts), dtype=bool)
         self._full = shapely.area(self._parts) * (1.0 - 1e-12)
         self._stale: set[int] = set()  # parts to measure again
+        # Buffers' vertices go to a grid of a power of two near 1e-12 of the terrain's size:
+        # vertices of two pieces meant to coincide (computed from directions a rounding apart)
+        # then do, where a rounding apart they make GEOS redo the overlay by snapping.
+        scale = max(1.0, float(terrain.width), float(terrain.height))
+        self._grid = 2.0 ** round(math.log2(1e-12 * scale))
         self._united = False
+
+    def _on_grid(self, coords: np.ndarray) -> np.ndarray:
+        return np.round(coords / self._grid) * self._grid  # a power of two: exact scaling
 
     def add(self, capsules: np.ndarray, extra: list[np.ndarray] | None = None) -> None:
         """Unite capsule rows ``(k, 5)`` (those already united are skipped).
@@ -292,6 +303,8 @@ class CoverageTracker:
             if inside.any():
                 rows, first, last = _keep_chains(rows, first, last, ~inside)
         pieces = _buffers(rows, first, last, self.quad_segs)
+        if rows[:, 4].min() > self._grid * 1e4:
+            pieces = shapely.transform(pieces, self._on_grid)
         if self._union is not None:
             # Most pieces lie wholly inside the union already (foragers walking known ground):
             # a prepared containment test is far cheaper than uniting them for nothing.

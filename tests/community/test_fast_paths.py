@@ -320,6 +320,33 @@ def test_of_an_open_capsule_that_only_grew_the_new_stretch_is_united():
     assert _open_stretch((10.0, 20.0, 0.0, 20.0, 5.0), row) == row  # behind the start
 
 
+def test_pieces_meant_to_meet_share_their_vertices_on_the_grid():
+    """A stretch's corners and the last piece's side ends, computed from directions a rounding
+    apart, are one vertex once both go to the tracker's grid (a power of two near 1e-12 of
+    the terrain's size): no two vertices of the pieces lie closer than the grid unless equal."""
+    tracker = CoverageTracker(Terrain.from_polygons([], 3000.0, 3000.0))
+    grid = tracker._grid
+    assert grid == 2.0 ** round(math.log2(3000.0 * 1e-12))
+    rng = np.random.default_rng(12)
+    for _ in range(20):
+        turn = rng.random(2) * 2000 + 500
+        step = rng.normal(size=2) * 2
+        q1, q2 = turn.copy(), turn.copy()
+        for k in range(40):
+            q2 = q2 + step
+            if k == 17:
+                q1 = q2.copy()
+        last = np.array([[*turn, *q1, 30.0]])
+        stretch = np.array([[*q1, *q2, 30.0]])
+        a = shapely.transform(_buffers(last, *_chains(last), 8), tracker._on_grid)[0]
+        b = shapely.transform(_buffers(stretch, *_chains(stretch), 8), tracker._on_grid)[0]
+        ca, cb = shapely.get_coordinates(a), shapely.get_coordinates(b)
+        assert np.all(np.round(ca / grid) * grid == ca)
+        d = np.hypot(*(ca[:, None, :] - cb[None, :, :]).transpose(2, 0, 1))
+        assert (d == 0).sum() >= 2  # the two corners at the joint
+        assert not ((d > 0) & (d < grid)).any()
+
+
 def walk_groups(start, legs, every: int, radius: float = 25.0) -> list:
     """One forager's coverage groups, every ``every`` steps, for a walk of straight legs
     ``(velocity, steps)`` from ``start`` (positions summed step by step, as a forager moves):
