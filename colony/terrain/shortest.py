@@ -25,8 +25,17 @@ vertices it sees of ``dist[u] + |u goal|``. Measured on a generated terrain of 1
 step alone, the visible tangent vertices of both ends given: csgraph 0.4-1.0 ms, networkx
 ``bidirectional_dijkstra`` on a prebuilt ``nx.Graph`` (adding and removing the two end nodes)
 3.9-5.3 ms, networkx ``single_source_dijkstra`` 7-9.5 ms (ranges over runs on a busy machine);
-csgraph is kept. A whole query takes 8-13 ms there, three quarters of it in finding the visible
+csgraph is kept. A whole query took 8-13 ms there, three quarters of it in finding the visible
 tangent vertices of the two ends (``Terrain.segments_free`` on ~370 sight lines each).
+
+**Reach.** So that a query costs what lies between its ends, not the whole terrain, the search
+grows a reach, first 1.5 x the straight line: only vertices within it of an end are tested and
+joined to that end, and Dijkstra stops beyond it (``limit``). Every vertex of a path no longer
+than the reach lies within it of both ends, so a best total within the reach is the shortest
+path; otherwise the reach doubles (at the last, every vertex). The ends' vertices are joined in
+index order, as when all are tested, so ties resolve as they did: the same lengths and paths.
+On the bench's 16 x terrain (6,000 vertices), 30 queries up to 1,000 from the nest: 2.7 ms a
+query before, 1.0 ms after; 0.26 ms both on its 375-vertex reference terrain.
 
 No path: ``(math.inf, [])`` when an end point is not finite, lies outside the terrain
 rectangle or strictly inside an obstacle, or the goal cannot be reached. (On a valid terrain the
@@ -155,24 +164,56 @@ def shortest_path(terrain: Terrain, a: Any, b: Any) -> tuple[float, list[tuple[f
     if terrain.is_free(a, b):
         return float(np.hypot(*(b - a))), [start, goal]
     graph = path_graph(terrain)
-    sa, da = sight(terrain, a)
-    sb, db = sight(terrain, b)
-    if sa.shape[0] == 0 or sb.shape[0] == 0:
-        return math.inf, []
+    # The search grows a reach: only vertices within it of an end are joined to that end, and
+    # Dijkstra stops beyond it. A path no longer than the reach has its first corner within it
+    # of the start and its last within it of the goal, and every vertex on it within it of the
+    # start, so a best total within the reach is the shortest path; otherwise the reach doubles.
+    ends = []
+    for p in (a, b):
+        dist = np.hypot(*(terrain.vertices - p).T)
+        ends.append((p, dist, np.zeros(dist.shape[0], dtype=bool), []))  # tested, seen
+    reach = 1.5 * float(np.hypot(*(b - a)))
     n = graph.n
     nnz = graph.indices.shape[0]
-    matrix = csr_matrix(
-        (
-            np.concatenate([graph.data, da]),
-            np.concatenate([graph.indices, sa.astype(np.int32)]),
-            np.concatenate([graph.indptr, [nnz + sa.shape[0]]]),
-        ),
-        shape=(n + 1, n + 1),
-    )
-    dist, pred = dijkstra(matrix, directed=True, indices=n, return_predecessors=True)
-    total = dist[sb] + db
-    best = int(np.argmin(total))
-    length = float(total[best])
+    while True:
+        whole = all(reach >= e[1].max(initial=0.0) for e in ends)
+        for p, dist, tested, seen in ends:
+            new = (
+                np.flatnonzero(~tested & (dist <= reach)) if not whole else np.flatnonzero(~tested)
+            )
+            tested[new] = True
+            new = new[tangent_from(terrain, p, new)]
+            if new.shape[0]:
+                froms = np.broadcast_to(p, (new.shape[0], 2))
+                free = np.asarray(terrain.segments_free(froms, terrain.vertices[new]), dtype=bool)
+                seen.append(new[free])
+        # In index order, as when every vertex is tested at once (the same ties, the same path).
+        sa, sb = (np.sort(np.concatenate(e[3])) if e[3] else np.zeros(0, np.intp) for e in ends)
+        da, db = ends[0][1][sa], ends[1][1][sb]
+        if whole and (sa.shape[0] == 0 or sb.shape[0] == 0):
+            return math.inf, []
+        if sa.shape[0] and sb.shape[0]:
+            matrix = csr_matrix(
+                (
+                    np.concatenate([graph.data, da]),
+                    np.concatenate([graph.indices, sa.astype(np.int32)]),
+                    np.concatenate([graph.indptr, [nnz + sa.shape[0]]]),
+                ),
+                shape=(n + 1, n + 1),
+            )
+            far, pred = dijkstra(
+                matrix,
+                directed=True,
+                indices=n,
+                return_predecessors=True,
+                limit=np.inf if whole else reach,
+            )
+            total = far[sb] + db
+            best = int(np.argmin(total))
+            length = float(total[best])
+            if length <= reach or whole:
+                break
+        reach *= 2.0
     if not math.isfinite(length):
         return math.inf, []
     corners: list[tuple[float, float]] = []

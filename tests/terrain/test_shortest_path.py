@@ -47,6 +47,27 @@ def test_around_a_square():
     assert points[1] in [(4.0, 2.0), (2.0, 4.0)] and len(points) == 3
 
 
+def test_a_long_detour_round_a_wall():
+    """Two points a little apart on either side of a long wall: the path round its end is far
+    longer than the straight line, so the search's reach (1.5 x the straight line at first) has
+    to double several times before the first path found is known to be the shortest."""
+    wall = [(20, 49), (180, 49), (180, 51), (20, 51)]
+    far_wall = [(190, 10), (195, 10), (195, 90), (190, 90)]  # beyond the answer's reach
+    t = Terrain.from_polygons([wall, far_wall], 200, 100)
+    a, b = (30, 45), (30, 55)
+    length, points = t.shortest_path(a, b)
+    assert points == [(30.0, 45.0), (20.0, 49.0), (20.0, 51.0), (30.0, 55.0)]
+    assert length == pytest.approx(2 * math.hypot(10, 4) + 2, rel=1e-12)
+    check_path(t, a, b, length, points)
+    # Nearer the other end the detour goes that way, and a way round both obstacles is found
+    # from one side of the far one to the other.
+    length, points = t.shortest_path((170, 45), (170, 55))
+    assert points[1:3] == [(180.0, 49.0), (180.0, 51.0)]
+    length, points = t.shortest_path((185, 50), (197, 50))
+    assert length == pytest.approx(math.hypot(5, 40) + 5 + math.hypot(2, 40), rel=1e-12)
+    assert len(points) == 4
+
+
 def test_through_a_gap_between_two_obstacles():
     low = [(3, 0), (4, 0), (4, 4.5), (3, 4.5)]
     high = [(3, 5.5), (4, 5.5), (4, 10), (3, 10)]
