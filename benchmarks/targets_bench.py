@@ -98,6 +98,7 @@ from benchmarks import Table
 from colony.community.metrics import CoverageTracker
 from colony.community.model import ColonyModel
 from colony.explorer import Explorer, ExplorerStatus, TerrainMemory
+from colony.explorer.memory import build_view_cells
 from colony.scenario import Scenario, load_scenario
 from colony.terrain import Terrain, TerrainParams, generate_terrain
 from colony.terrain.pair_index import pair_index
@@ -202,7 +203,10 @@ def scaled_params(params: TerrainParams, scale: float) -> TerrainParams:
 
 
 def _prepared(model: ColonyModel) -> ColonyModel:
+    """``model`` with its terrain's shared tables built (so that no timed step pays for them):
+    grid, TPN and TPI, the pair index, and the view-cell lattice for its view radius."""
     _ = model.terrain.grid, model.terrain.visibility, pair_index(model.terrain)
+    build_view_cells(model.terrain, model.view_radius)
     return model
 
 
@@ -249,7 +253,8 @@ def reference_model(
 
     At ``scale != 1`` the terrain is `scaled_params`, the food patches are multiplied by the area
     factor and their least distance from the nest is kept at its 1 x value. The terrain's shared
-    tables (grid, TPN, TPI, the pair index) are built here, so the steps do not pay for them.
+    tables (grid, TPN, TPI, the pair index, the view-cell lattice) are built here (`_prepared`),
+    so the steps do not pay for them.
     """
     scenario = _scenario()
     extra: dict[str, Any] = {}

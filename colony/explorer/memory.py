@@ -185,6 +185,7 @@ __all__ = [
     "MemorySnapshot",
     "SegmentCoverage",
     "TerrainMemory",
+    "build_view_cells",
 ]
 
 # Crossing parameters are kept strictly inside (0, 1): 0 and 1 mean "at the vertex", which only a
@@ -1614,6 +1615,22 @@ def _edge_records(terrain: Terrain) -> list[tuple[Any, ...] | None]:
             got.append((*box, e, b, ax, ay, bx, by, dx, dy, qa, ends))
         memo["memory_edge_records"] = got
     return got
+
+
+def build_view_cells(terrain: Terrain, radius: float) -> None:
+    """Build now every cell of the terrain's shared view-cell lattice for ``radius``.
+
+    Memories build the blocks of cells they reach as they go (a run that explores a corner of a
+    large terrain never pays for the rest); this builds the lot at once, as the benchmarks do
+    with every shared table before they time any step.
+    """
+    cells = _near_edges(terrain, float(radius))
+    last_i = math.floor(terrain.width * cells.inv_s) >> _BLOCK_BITS
+    last_j = math.floor(terrain.height * cells.inv_s) >> _BLOCK_BITS
+    for bi in range(last_i + 1):
+        for bj in range(last_j + 1):
+            if (bi, bj) not in cells._blocks:
+                cells._blocks[bi, bj] = cells._build(bi, bj)
 
 
 def _near_edges(terrain: Terrain, r: float) -> _NearEdges:

@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 from shapely.geometry import LineString, Point
 
 from colony.explorer import TerrainMemory
-from colony.explorer.memory import _near_edges
+from colony.explorer.memory import _near_edges, build_view_cells
 from colony.terrain import Terrain, generate_terrain
 from tests.explorer.test_memory_properties import SMALL
 from tests.terrain._random_terrain import random_terrain
@@ -181,3 +181,20 @@ def test_a_point_on_a_cell_border_gets_a_cell_whose_box_holds_it():
             for x in (k * s, math.nextafter(k * s, math.inf), math.nextafter(k * s, -math.inf)):
                 x0, x1, y0, y1, _ = near.cell(x, 0.5 * x)
                 assert x0 <= x <= x1 and y0 <= 0.5 * x <= y1
+
+
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(kind=st.integers(0, 3), seed=st.integers(0, 10_000), radius=st.floats(2.0, 30.0))
+def test_view_cells_built_at_once_are_the_cells_built_as_reached(kind, seed, radius):
+    """`build_view_cells` builds every block over the rectangle, the same cells as those built
+    on first use; after it no cell in the rectangle is built again."""
+    lazy, eager = make_terrain(kind, seed), make_terrain(kind, seed)
+    build_view_cells(eager, radius)
+    built = _near_edges(eager, radius)
+    blocks = dict(built._blocks)
+    rng = np.random.default_rng(seed)
+    points = rng.random((60, 2)) * [lazy.width, lazy.height]
+    points = np.concatenate([points, [[0.0, 0.0], [lazy.width, lazy.height]]])
+    for x, y in points.tolist():
+        assert _near_edges(lazy, radius).cell(x, y) == built.cell(x, y)
+    assert built._blocks == blocks  # nothing built after
