@@ -17,7 +17,10 @@ in lockstep with it, `CHUNK` steps of each model between two ticks, every step t
 cost is divided by the Boids cost per agent-step of the ticks around it (a rolling mean over one
 whole flock cycle, 20 ticks, so every stage of the flock weighs the same), which cancels what
 load does to both. A small colony runs once before anything is timed (`warm_up`: compiled
-kernels loaded, first calls made). Each measure is then a ratio of mean costs in those units:
+kernels loaded, first calls made). Each measure is then a ratio of mean costs in those units.
+The reference and 16 x runs are made `AREA_RUNS` times afresh (3: one run's ratios move by
+about 0.1 from run to run here), and measures 1, 2 and 4 are each the median run's; every run's
+values are printed below the table:
 
 1. **Boids.** The reference workload's mean cost per forager-step, in Boids agent-steps
    (target <= 1.0).
@@ -72,6 +75,7 @@ what ``tests/test_benchmarks.py`` runs at a tiny size.
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import functools
 import gc
@@ -140,6 +144,9 @@ CHUNK = 20
 """Colony steps of each model between two metronome ticks."""
 
 AREA_SCALE = 4
+AREA_RUNS = 3
+"""Times the reference and 16 x runs are made afresh; each of targets 1, 2 and 4 is the median
+run's (one run's ratio moves by about 0.1 from run to run on this shared machine)."""
 """Tiles (and generator scale) per side of the 16 x area terrain."""
 FEW, MANY = 10, 200
 HALF_PARAMS = TerrainParams(width=4500.0, height=4500.0, circles=1250, max_failures=5000)
@@ -930,6 +937,11 @@ def _table(rows: Sequence[Target], details: list[list], notes: list[str]) -> lis
     return [main, Table("Targets: the numbers behind them", ["measure", "value"], details)]
 
 
+def _median_run(runs: list[tuple[Any, ...]], k: int) -> tuple[Any, ...]:
+    """The run whose ``k``-th target value is the median (the upper one of an even count)."""
+    return sorted(runs, key=lambda run: run[k].value)[len(runs) // 2]
+
+
 def targets_section(quick: bool = False) -> list[Table]:
     """The targets table (and its details); ``quick``: fewer steps, smaller terrains."""
     wall = time.perf_counter()
@@ -947,12 +959,31 @@ def targets_section(quick: bool = False) -> list[Table]:
 
     boids = BoidsClock()
     start = time.perf_counter()
-    small, big, drawn, d_area = area_runs(FORAGERS, steps, boids)
-    timings.append(f"reference + two 16x runs {time.perf_counter() - start:.0f} s")
-    (boids_row, fill_row), d1 = measure_boids_and_fill(small, boids)
-    (area_row,), d2 = measure_area(small, big, AREA_SCALE, drawn)
+    runs = []  # (Boids row, area row, filling row, details) of each run
+    for _ in range(1 if quick else AREA_RUNS):
+        small, big, drawn, d_area = area_runs(FORAGERS, steps, boids)
+        (boids_row, fill_row), d1 = measure_boids_and_fill(small, boids)
+        (area_row,), d2 = measure_area(small, big, AREA_SCALE, drawn)
+        runs.append((boids_row, area_row, fill_row, d1 + d2 + d_area))
+    timings.append(f"{len(runs)} x (reference + two 16x runs) {time.perf_counter() - start:.0f} s")
+    picked = [_median_run(runs, k) for k in range(3)]
+    boids_row, area_row, fill_row = (
+        dataclasses.replace(
+            run[k],
+            detail=f"median of {len(runs)} runs; {run[k].detail}"
+            if len(runs) > 1
+            else run[k].detail,
+        )
+        for k, run in enumerate(picked)
+    )
     rows += [boids_row, area_row]
-    details += d1 + d2 + d_area
+    details += picked[1][3]  # the details of the run with the median area ratio
+    details.append(
+        [
+            "each run: forager-step / Boids; 16x area / 1x; last / first tenth",
+            "; ".join(f"{b.value:.2f}, {a.value:.2f}, {f.value:.2f}" for b, a, f, _ in runs),
+        ]
+    )
     timed("10 vs 200 foragers", lambda: measure_foragers(100 if quick else steps, BoidsClock()))
     rows.append(fill_row)  # the order of the issue: Boids, area, foragers, memory filling
     timed("tables", lambda: measure_tables(rounds=1 if quick else 2))

@@ -74,6 +74,18 @@ def test_the_tiled_terrain_is_the_reference_at_the_same_density() -> None:
     assert big.n_foragers == small.n_foragers
 
 
+def test_the_median_run_is_picked_per_target() -> None:
+    def run(*values: float) -> tuple:
+        return (*(tb.Target("m", v, 1.0, "<=") for v in values), [])
+
+    runs = [run(0.9, 1.5, 0.7), run(1.1, 1.2, 0.9), run(1.0, 1.3, 0.8)]
+    assert tb._median_run(runs, 0) is runs[2]
+    assert tb._median_run(runs, 1) is runs[2]
+    assert tb._median_run(runs, 2) is runs[2]
+    assert tb._median_run(runs[:2], 1) is runs[0]  # even count: the upper one
+    assert tb._median_run(runs[:1], 0) is runs[0]
+
+
 def test_tables_target_tiny() -> None:
     params = TerrainParams(width=300.0, height=300.0, circles=5, max_failures=40)
     rows, details = tb.measure_tables(params, 3, rounds=1, builds=1, queries=3)
