@@ -24,14 +24,13 @@ from colony.explorer.links import (
     _cover_many,
 )
 from colony.terrain import generate_terrain
-from tests.explorer.test_links_compact import PARAMS, _free_point
-from tests.terrain._random_terrain import random_terrain
-
-
-def _terrain(kind: str, seed: int):
-    if kind == "generated":
-        return generate_terrain(PARAMS, seed)
-    return random_terrain(seed, 300.0, 300.0, cells=4, snap=5.0 if kind == "snapped" else None)
+from tests.explorer.test_links_compact import (
+    PARAMS,
+    TERRAIN_KINDS,
+    VIEW_RATIOS,
+    _free_point,
+    _terrain,
+)
 
 
 def _end_links_by_walks(links: LinkGraph, p: tuple[float, float]) -> dict[int, float]:
@@ -65,10 +64,10 @@ def _end_links_by_walks(links: LinkGraph, p: tuple[float, float]) -> dict[int, f
 
 @settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
-    kind=st.sampled_from(["generated", "random", "snapped"]),
+    kind=TERRAIN_KINDS,
     seed=st.integers(0, 10_000),
     steps=st.integers(40, 300),
-    ratio=st.sampled_from([3.0, 10.0, 25.0]),
+    ratio=VIEW_RATIOS,
 )
 def test_end_links_equal_the_walk_of_every_candidate(kind, seed, steps, ratio):
     terrain = _terrain(kind, seed)

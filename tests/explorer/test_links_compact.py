@@ -95,6 +95,11 @@ def _explorer(terrain, seed: int, steps: int, ratio: float) -> Explorer:
     return ex
 
 
+# The terrains and the view radius / speed ratios the link tests walk (hypothesis strategies).
+TERRAIN_KINDS = st.sampled_from(["generated", "random", "snapped"])
+VIEW_RATIOS = st.sampled_from([3.0, 10.0, 25.0])
+
+
 def _terrain(kind: str, seed: int):
     if kind == "generated":
         return generate_terrain(PARAMS, seed)
@@ -177,10 +182,10 @@ def _check_searches(links: _Mirror, rng: np.random.Generator, queries: int) -> N
     suppress_health_check=[HealthCheck.too_slow],
 )
 @given(
-    kind=st.sampled_from(["generated", "random", "snapped"]),
+    kind=TERRAIN_KINDS,
     seed=st.integers(0, 10_000),
     steps=st.integers(20, 260),
-    ratio=st.sampled_from([3.0, 10.0, 25.0]),
+    ratio=VIEW_RATIOS,
 )
 def test_compact_links_and_searches_equal_networkx(kind, seed, steps, ratio):
     terrain = _terrain(kind, seed)

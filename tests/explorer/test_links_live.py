@@ -23,7 +23,7 @@ import colony.explorer.links as links_module
 from colony.explorer import Explorer, ExplorerStatus
 from colony.explorer.links import _live_flat, _live_recount
 from colony.terrain.pair_index import pair_index, segment_cells
-from tests.explorer.test_links_compact import _free_point, _terrain
+from tests.explorer.test_links_compact import TERRAIN_KINDS, VIEW_RATIOS, _free_point, _terrain
 
 _ALL_SET = np.uint64(0xFFFFFFFFFFFFFFFF)
 
@@ -63,7 +63,7 @@ def _all_set(cell_ptr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(kind=st.sampled_from(["generated", "random", "snapped"]), seed=st.integers(0, 10_000))
+@given(kind=TERRAIN_KINDS, seed=st.integers(0, 10_000))
 def test_pair_cells_invert_the_segment_grid(kind, seed):
     terrain = _terrain(kind, seed)
     pi = pair_index(terrain)
@@ -90,10 +90,10 @@ def test_pair_cells_invert_the_segment_grid(kind, seed):
 
 @settings(max_examples=16, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
-    kind=st.sampled_from(["generated", "random", "snapped"]),
+    kind=TERRAIN_KINDS,
     seed=st.integers(0, 10_000),
     steps=st.integers(40, 300),
-    ratio=st.sampled_from([3.0, 10.0, 25.0]),
+    ratio=VIEW_RATIOS,
 )
 def test_live_bits_exact_and_scan_equals_full_scan(kind, seed, steps, ratio):
     _checked_walk(_terrain(kind, seed), seed, steps, ratio)  # asserts as it goes

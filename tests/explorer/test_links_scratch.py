@@ -20,7 +20,7 @@ from hypothesis import strategies as st
 from colony.explorer import Explorer, ExplorerStatus, LinkState
 from colony.explorer.links import coverage_of_segments, link_graph
 from colony.terrain.pair_index import math_dist
-from tests.explorer.test_links_compact import _free_point, _terrain
+from tests.explorer.test_links_compact import TERRAIN_KINDS, VIEW_RATIOS, _free_point, _terrain
 
 
 def _walk(terrain, seed: int, steps: int, ratio: float) -> Explorer:
@@ -83,10 +83,10 @@ def _expected(ex: Explorer) -> dict[tuple[int, int], bool]:
 
 @settings(max_examples=16, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
-    kind=st.sampled_from(["generated", "random", "snapped"]),
+    kind=TERRAIN_KINDS,
     seed=st.integers(0, 10_000),
     steps=st.integers(40, 400),
-    ratio=st.sampled_from([3.0, 10.0, 25.0]),
+    ratio=VIEW_RATIOS,
 )
 def test_links_equal_their_definition_from_scratch(kind, seed, steps, ratio):
     ex = _walk(_terrain(kind, seed), seed, steps, ratio)
