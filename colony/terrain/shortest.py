@@ -173,10 +173,11 @@ def shortest_path(terrain: Terrain, a: Any, b: Any) -> tuple[float, list[tuple[f
         dist = np.hypot(*(terrain.vertices - p).T)
         ends.append((p, dist, np.zeros(dist.shape[0], dtype=bool), []))  # tested, seen
     reach = 1.5 * float(np.hypot(*(b - a)))
+    farthest = max(float(dist.max(initial=0.0)) for _, dist, _, _ in ends)
     n = graph.n
     nnz = graph.indices.shape[0]
     while True:
-        whole = all(reach >= e[1].max(initial=0.0) for e in ends)
+        whole = reach >= farthest
         for p, dist, tested, seen in ends:
             new = (
                 np.flatnonzero(~tested & (dist <= reach)) if not whole else np.flatnonzero(~tested)
