@@ -27,14 +27,22 @@ check and redoes the overlay with snapping, about 3 times the cost (most of the 
 large terrain whose foragers are still exploring). For the same reason the buffers' vertices are put
 on a grid of a power of two near 1e-12 of the terrain's size: the corners of a stretch and the side
 ends of the piece before it, computed from directions a rounding apart, are then one vertex (they
-move by half a grid step at most). The explored free area is the union's area inside the terrain's
-rectangle (a rectangle clip) less its area inside each obstacle part (the obstacles within the
-rectangle, as disjoint polygons), each part's share measured again only when a united piece meets it
-and the union did not cover it yet (to within rounding, 1e-12 of its area; a covered part stays
-covered): exact in real arithmetic, equal to intersecting the union with the whole free space up to
-rounding (about 1e-15), at a cost that does not grow with the number of obstacles. Buffers
-approximate each disc by a polygon of ``4 * quad_segs`` sides (default 32), so coverage is low by at
-most about 0.6 % of the explored area. The model updates it every ``coverage_every`` steps and at
+move by half a grid step at most). The union is kept as its *shell* (the union with its holes
+filled) less its *holes* (the pockets of unexplored ground it encloses, as disjoint polygons):
+new pieces are united with the shell, whose outline is the exploration's frontier only, and cut
+from the holes they meet; a hole the shell closes round is moved to the holes. An overlay costs
+its inputs' size, and on a large terrain half the union's vertices lie on its holes (uniting an
+update's pieces took 1.4 ms with the holes against 0.65 ms with the shell alone, 16 x
+valley.toml). The explored free area is the shell's area inside the terrain's rectangle (a
+rectangle clip) less its area inside each obstacle part (the obstacles within the rectangle, as
+disjoint polygons) less the holes' free areas. A part's share is measured again only when a
+united piece or a filled hole meets it and the shell did not cover it yet (to within rounding,
+1e-12 of its area; a covered part stays covered); a hole's area off the free space when it is
+made or cut (exactly 0 for a hole in the free space; a hole cut but not split loses that of what
+was cut off, a small piece). Exact in real arithmetic, equal to intersecting the union with the
+whole free space up to rounding (about 1e-15), at a cost that does not grow with the number of
+obstacles. Buffers approximate each disc by a polygon of ``4 * quad_segs`` sides (default 32), so
+coverage is low by at most about 0.6 % of the explored area. The model updates it every ``coverage_every`` steps and at
 the end (reporting the last value in between).
 
 **Efficiency.** Food delivered per unit of distance walked by the colony, and per forager-step.
@@ -222,21 +230,28 @@ class CoverageTracker:
         self.free_area = float(self.free.area)
         self._seen: set[tuple[float, ...]] = set()
         self._open: dict[int, tuple[float, ...]] = {}  # group -> open capsule united last
-        self._union: Any = None
+        # The union is kept as its shell (its holes filled) less its holes: the overlays that
+        # unite new pieces then cost the outline's size only, not that of every pocket left
+        # unexplored inside it, and only the holes new pieces meet are cut again.
+        self._shell: Any = None
+        self._holes = np.empty(0, dtype=object)  # disjoint polygons inside the shell
+        self._hole_blocked = np.zeros(0)  # each hole's area off the free space
+        self._hole_tree = shapely.STRtree(self._holes)
         self.value = 0.0
-        # The explored free area is measured as the union's area in the rectangle less its area
-        # in each obstacle part (obstacles within the rectangle, split into disjoint polygons):
-        # exact in real arithmetic, and a part's share changes only where a united piece meets
-        # it, so only those parts are measured again (cost flat in the terrain's size, where
-        # intersecting the union with the whole free space grows with it).
+        # The explored free area is measured as the shell's area in the rectangle less its area
+        # in each obstacle part (obstacles within the rectangle, split into disjoint polygons)
+        # less the holes' free areas: exact in real arithmetic, and a part's share changes only
+        # where a united piece or a filled hole meets it, so only those parts are measured again
+        # (cost flat in the terrain's size, where intersecting the union with the whole free
+        # space grows with it).
         self._rect = (0.0, 0.0, float(terrain.width), float(terrain.height))
         blocked = rect.intersection(obstacles) if obstacles is not None else None
         parts = shapely.get_parts(blocked) if blocked is not None else np.empty(0, dtype=object)
         self._parts = parts[shapely.area(parts) > 0] if len(parts) else parts
         self._part_boxes = shapely.bounds(self._parts).reshape(-1, 4)
         self._part_tree = shapely.STRtree(self._parts)
-        self._part_area = np.zeros(len(self._parts))  # the union's area in each part
-        # A part the union covers (to within rounding) stays covered, as the union only grows:
+        self._part_area = np.zeros(len(self._parts))  # the shell's area in each part
+        # A part the shell covers (to within rounding) stays covered, as the shell only grows:
         # it is never measured again.
         self._covered = np.zeros(len(self._parts), dtype=bool)
         self._full = shapely.area(self._parts) * (1.0 - 1e-12)
@@ -293,11 +308,10 @@ class CoverageTracker:
             return
         rows = np.array(fresh, dtype=np.float64)
         first, last = _chains(rows, starts)
-        if self._union is not None:
-            shapely.prepare(self._union)
+        if self._shell is not None:
             # A chain whose bounding box (a hair wider than its buffer's) lies in the union lies
             # in it too: no buffer made for it (a buffer costs far more than a box test).
-            inside = shapely.contains(self._union, _chain_boxes(rows, first, last))
+            inside = self._inside(_chain_boxes(rows, first, last))
             if inside.all():
                 return
             if inside.any():
@@ -305,25 +319,96 @@ class CoverageTracker:
         pieces = _buffers(rows, first, last, self.quad_segs)
         if rows[:, 4].min() > self._grid * 1e4:
             pieces = shapely.transform(pieces, self._on_grid)
-        if self._union is not None:
+        if self._shell is not None:
             # Most pieces lie wholly inside the union already (foragers walking known ground):
             # a prepared containment test is far cheaper than uniting them for nothing.
-            shapely.prepare(self._union)
-            pieces = pieces[~shapely.contains(self._union, pieces)]
+            pieces = pieces[~self._inside(pieces)]
             if not len(pieces):
                 return
         new = shapely.union_all(pieces)
-        self._union = new if self._union is None else self._union.union(new)
+        shell, born = _shell_and_holes(new if self._shell is None else self._shell.union(new))
+        self._shell = shell
+        holes, blocked = self._holes, self._hole_blocked
+        if len(holes):
+            # Holes the pieces meet lose what the pieces cover (the rest keep their areas).
+            hit = np.unique(self._hole_tree.query(pieces, predicate="intersects")[1])
+            if len(hit):
+                keep = np.ones(len(holes), dtype=bool)
+                keep[hit] = False
+                cut, cut_blocked = self._cut_holes(holes[hit], blocked[hit], new)
+                holes = np.concatenate([holes[keep], cut])
+                blocked = np.concatenate([blocked[keep], cut_blocked])
+        if len(born):
+            holes = np.concatenate([holes, born])
+            blocked = np.concatenate([blocked, self._blocked_areas(born)])
+        if holes is not self._holes:
+            self._holes, self._hole_blocked = holes, blocked
+            self._hole_tree = shapely.STRtree(holes)
         self._united = True
         if len(self._parts):
-            # Only the parts the united pieces meet (not just their boxes) can change.
-            near = self._part_tree.query(pieces, predicate="intersects")[1]
+            # Only the parts that the united pieces or the holes filled in the shell meet (not
+            # just their boxes) can change.
+            grown = np.concatenate([pieces, born]) if len(born) else pieces
+            near = self._part_tree.query(grown, predicate="intersects")[1]
             self._stale.update(near[~self._covered[near]].tolist())
+
+    def _inside(self, geoms: np.ndarray) -> np.ndarray:
+        """Which geometries lie in the union: in its shell, meeting none of its holes."""
+        shapely.prepare(self._shell)
+        inside = shapely.contains(self._shell, geoms)
+        if len(self._holes) and inside.any():
+            at = np.flatnonzero(inside)
+            inside[at[self._hole_tree.query(geoms[at], predicate="intersects")[0]]] = False
+        return inside
+
+    def _cut_holes(
+        self, holes: np.ndarray, blocked: np.ndarray, new: Any
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Holes less the new pieces' union, and their areas off the free space.
+
+        A hole wholly in the free space stays so; another left in one piece keeps its blocked
+        area less that of what was cut off (small, so cheap to measure); one split in several is
+        measured anew.
+        """
+        left = shapely.difference(holes, new)
+        n = shapely.get_num_geometries(left)
+        one = (n == 1) & (shapely.area(left) > 0)
+        out, out_blocked = [left[one & (blocked == 0)]], [np.zeros(np.sum(one & (blocked == 0)))]
+        part = np.flatnonzero(one & (blocked > 0))
+        if len(part):
+            bits = shapely.intersection(holes[part], new)
+            out.append(left[part])
+            out_blocked.append(np.maximum(blocked[part] - self._blocked_areas(bits), 0.0))
+        many = np.flatnonzero(n > 1)
+        if len(many):
+            rest = shapely.get_parts(left[many])
+            rest = rest[shapely.area(rest) > 0]
+            out.append(rest)
+            out_blocked.append(self._blocked_areas(rest))
+        return np.concatenate(out), np.concatenate(out_blocked)
+
+    def _blocked_areas(self, polys: np.ndarray) -> np.ndarray:
+        """The area of each polygon off the free space: out of the rectangle or in an obstacle
+        part (exactly 0 for one that meets neither)."""
+        got = np.zeros(len(polys))
+        lo = shapely.bounds(polys)
+        w, h = self._rect[2], self._rect[3]
+        out = (lo[:, 0] < 0) | (lo[:, 1] < 0) | (lo[:, 2] > w) | (lo[:, 3] > h)
+        if out.any():
+            got[out] = shapely.area(polys[out]) - shapely.area(
+                shapely.clip_by_rect(polys[out], *self._rect)
+            )
+        if len(self._parts):
+            i, j = self._part_tree.query(polys, predicate="intersects")
+            if len(i):
+                cut = shapely.area(shapely.intersection(polys[i], self._parts[j]))
+                got += np.bincount(i, weights=cut, minlength=len(polys))
+        return got
 
     def measure(self) -> float:
         """Coverage now: explored free area over free area (also stored in ``value``)."""
         if self._united and self.free_area > 0:
-            union = self._union
+            union = self._shell
             for i in sorted(self._stale):
                 near = shapely.clip_by_rect(union, *self._part_boxes[i].tolist())
                 try:
@@ -333,7 +418,9 @@ class CoverageTracker:
                 self._covered[i] = self._part_area[i] >= self._full[i]
             self._stale.clear()
             inside = float(shapely.clip_by_rect(union, *self._rect).area)
-            measured = (inside - math.fsum(self._part_area.tolist())) / self.free_area
+            blocked = math.fsum(self._part_area.tolist())
+            holes = math.fsum((shapely.area(self._holes) - self._hole_blocked).tolist())
+            measured = (inside - blocked - holes) / self.free_area
             self._united = False
             # The union only grows; shapely's rounding may shrink its area by an ulp or so.
             self.value = min(1.0, max(self.value, measured))
@@ -341,8 +428,28 @@ class CoverageTracker:
 
     @property
     def explored(self) -> Any:
-        """The union of explored areas (a shapely geometry, or None)."""
-        return self._union
+        """The union of explored areas (a shapely geometry, or None): the shell less the holes,
+        made when asked."""
+        if self._shell is None or not len(self._holes):
+            return self._shell
+        return self._shell.difference(shapely.union_all(self._holes))
+
+
+def _shell_and_holes(geom: Any) -> tuple[Any, np.ndarray]:
+    """A polygonal geometry as its shell (its holes filled) and its holes (disjoint polygons:
+    the shell less the geometry)."""
+    parts = shapely.get_parts(geom)
+    rings = shapely.get_num_interior_rings(parts)
+    if not rings.any():
+        return geom, np.empty(0, dtype=object)
+    if len(parts) == 1:
+        n = int(rings[0])
+        holes = shapely.polygons(shapely.get_interior_ring(np.repeat(parts, n), np.arange(n)))
+        return shapely.polygons(shapely.get_exterior_ring(parts[0])), holes
+    # Several parts: one may lie in another's hole, so the holes are found by an overlay.
+    shell = shapely.union_all(shapely.polygons(shapely.get_exterior_ring(parts)))
+    holes = shapely.get_parts(shell.difference(geom))
+    return shell, holes[shapely.area(holes) > 0]
 
 
 def coverage_of_capsules(terrain: Terrain, capsules: np.ndarray, quad_segs: int = 8) -> float:

@@ -26,6 +26,7 @@ from colony.community.metrics import (
     _chains,
     _keep_chains,
     _open_stretch,
+    _shell_and_holes,
 )
 from colony.community.model import ColonyModel, make_terrain
 from colony.community.strategies import (
@@ -35,7 +36,7 @@ from colony.community.strategies import (
 )
 from colony.geometry.capsule import points_in_capsules
 from colony.terrain import Terrain
-from tests.community._worlds import MODEL_KW, SMALL, free_point, one_box
+from tests.community._worlds import MODEL_KW, SMALL, free_point, one_box, square
 
 
 @pytest.fixture(scope="module")
@@ -413,6 +414,141 @@ def test_a_walk_united_stretch_by_stretch_covers_its_capsules(start, legs, every
     disc = math.pi * 25.0**2
     assert got.symmetric_difference(whole).area <= 1e-9 * whole.area + 0.007 * disc * len(rows)
     assert got.area == pytest.approx(whole.area, rel=0.007 * len(rows) * disc / whole.area + 1e-9)
+
+
+def check_shell_and_holes(tracker: CoverageTracker, whole) -> None:
+    """The tracker's shell and holes: a shell with no hole of its own, holes inside it and
+    disjoint, the shell less the holes the union of every piece (``whole``), and coverage its
+    free part (the plain way: intersected with the whole free space)."""
+    shell, holes = tracker._shell, tracker._holes
+    assert not shapely.get_num_interior_rings(shapely.get_parts(shell)).any()
+    if len(holes):
+        assert shapely.covers(shell.buffer(1e-9 * max(1.0, shell.length)), holes).all()
+        area = shapely.area(holes).sum()
+        assert shapely.union_all(holes).area == pytest.approx(area, rel=1e-9)
+    got = tracker.explored
+    assert got.symmetric_difference(whole).area <= 1e-9 * whole.area
+    want = got.intersection(tracker.free).area / tracker.free_area
+    assert tracker.measure() == pytest.approx(want, rel=1e-12, abs=1e-14)
+
+
+def loop_walk(cx: float, cy: float, half: float) -> list:
+    """Legs round a square of side ``2 * half`` (4 units a step), back to the start."""
+    n = max(1, round(half / 2))
+    return [(np.array(v) * (2 * half / (2 * n)), 2 * n) for v in ((1, 0), (0, 1), (-1, 0), (0, -1))]
+
+
+def test_shell_and_holes_give_back_the_geometry():
+    """A polygon with holes, and parts of which one lies in another's hole (an island): the
+    shell has no holes, the holes are disjoint polygons in it, and shell less holes is the
+    geometry."""
+    ring = Point(0, 0).buffer(10).difference(Point(0, 0).buffer(6))
+    two_holes = ring.difference(Point(8, 0).buffer(1)).difference(Point(-8, 0).buffer(1))
+    island = Point(0, 0).buffer(2)
+    apart = Point(40, 0).buffer(3).difference(Point(40, 0).buffer(1))
+    for geom in (
+        two_holes,
+        shapely.union_all([two_holes, island]),
+        shapely.union_all([ring, island, apart]),
+    ):
+        shell, holes = _shell_and_holes(geom)
+        assert not shapely.get_num_interior_rings(shapely.get_parts(shell)).any()
+        assert shapely.union_all(holes).area == pytest.approx(shapely.area(holes).sum())
+        back = shell.difference(shapely.union_all(holes))
+        assert back.symmetric_difference(geom).area <= 1e-12 * geom.area
+    shell, holes = _shell_and_holes(shapely.union_all([ring, island]))
+    assert len(holes) == 1 and holes[0].area == pytest.approx(
+        ring.area / (100 - 36) * 36 - island.area, rel=1e-3
+    )
+    shell, holes = _shell_and_holes(Point(0, 0).buffer(1))
+    assert len(holes) == 0
+
+
+def test_a_loop_leaves_a_hole_that_later_pieces_shrink_and_split():
+    """A walk round a loop wider than its capsules encloses unexplored ground: a hole of the
+    union, kept apart from the shell. A capsule into it shrinks it, one across it splits it in
+    two; the union and the coverage stay those of every piece, update by update."""
+    terrain = Terrain.from_polygons([square(200.0, 200.0, 20.0)], 400.0, 400.0)
+    tracker = CoverageTracker(terrain)
+    groups = walk_groups((100.0, 100.0), loop_walk(100.0, 100.0, 100.0), 10, radius=25.0)
+    pieces = []
+    for group in groups:
+        tracker.add_groups([group])
+    rows = [r for caps, _ in groups for r in caps.tolist()] + [groups[-1][1].tolist()]
+    pieces += [LineString([r[0:2], r[2:4]]).buffer(r[4], quad_segs=8) for r in rows]
+    check_shell_and_holes(tracker, shapely.union_all(pieces))
+    assert len(tracker._holes) == 1  # the middle, round the obstacle
+    full = shapely.area(tracker._holes[0])
+    assert tracker._hole_blocked[0] == pytest.approx(40.0 * 40.0, rel=1e-9)  # holds the box
+
+    into = np.array([[100.0, 150.0, 140.0, 150.0, 20.0]])  # into the hole: it shrinks
+    tracker.add_groups([(into, None)])
+    pieces.append(LineString([(100.0, 150.0), (140.0, 150.0)]).buffer(20.0, quad_segs=8))
+    check_shell_and_holes(tracker, shapely.union_all(pieces))
+    assert len(tracker._holes) == 1 and shapely.area(tracker._holes[0]) < full
+
+    across = np.array([[200.0, 90.0, 200.0, 310.0, 10.0]])  # across it, over the box: splits
+    tracker.add_groups([(across, None)])
+    pieces.append(LineString([(200.0, 90.0), (200.0, 310.0)]).buffer(10.0, quad_segs=8))
+    check_shell_and_holes(tracker, shapely.union_all(pieces))
+    assert len(tracker._holes) == 2
+    # Each half holds a strip of the box (40 x 10) off the free space.
+    assert tracker._hole_blocked == pytest.approx([400.0, 400.0], rel=1e-6)
+
+    fill = np.array([[120.0, 200.0, 280.0, 200.0, 90.0]])  # covers the rest
+    tracker.add_groups([(fill, None)])
+    pieces.append(LineString([(120.0, 200.0), (280.0, 200.0)]).buffer(90.0, quad_segs=8))
+    check_shell_and_holes(tracker, shapely.union_all(pieces))
+    assert len(tracker._holes) == 0
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    seed=st.integers(0, 40),
+    loops=st.lists(
+        st.tuples(
+            st.floats(60.0, 340.0),
+            st.floats(60.0, 340.0),
+            st.floats(20.0, 120.0),
+            st.sampled_from([8.0, 12.5, 25.0]),
+        ),
+        min_size=1,
+        max_size=4,
+    ),
+    every=st.integers(3, 15),
+)
+def test_coverage_through_holes_on_random_terrains(seed, loops, every):
+    """Foragers walking loops (which enclose holes, and cross each other's) on random terrains:
+    the shell less the holes is the union of every capsule, and coverage its free part."""
+    terrain = make_terrain(SMALL, seed)
+    tracker = CoverageTracker(terrain)
+    walks = [walk_groups((x - h, y - h), loop_walk(x, y, h), every, r) for x, y, h, r in loops]
+    pieces = []
+    for k in range(max(len(w) for w in walks)):
+        groups = [w[k] if k < len(w) else (np.zeros((0, 5)), None) for w in walks]
+        tracker.add_groups(groups)
+    for w in walks:
+        rows = [r for caps, _ in w for r in caps.tolist()] + [w[-1][1].tolist()]
+        pieces += [
+            LineString([r[0:2], r[2:4]]).buffer(r[4], quad_segs=8)
+            if r[0:2] != r[2:4]
+            else Point(r[0:2]).buffer(r[4], quad_segs=8)
+            for r in rows
+        ]
+    whole = shapely.union_all(pieces)
+    # Turning points' discs are drawn by other chords (see the walk test above): compare the
+    # free part against the tracker's own union, and the union against every piece loosely.
+    got = tracker.explored
+    disc = max(math.pi * r * r for *_, r in loops)
+    assert got.symmetric_difference(whole).area <= 0.007 * disc * len(pieces) + 1e-9 * whole.area
+    shell, holes = tracker._shell, tracker._holes
+    assert not shapely.get_num_interior_rings(shapely.get_parts(shell)).any()
+    if len(holes):
+        assert shapely.union_all(holes).area == pytest.approx(shapely.area(holes).sum(), rel=1e-9)
+        blocked = shapely.area(holes) - shapely.area(shapely.intersection(holes, tracker.free))
+        assert tracker._hole_blocked == pytest.approx(blocked, rel=1e-9, abs=1e-9)
+    want = got.intersection(tracker.free).area / tracker.free_area
+    assert tracker.measure() == pytest.approx(want, rel=1e-12, abs=1e-14)
 
 
 def test_first_uncovered_is_the_memory_test_point_by_point():
