@@ -16,11 +16,13 @@ workload of ``colony_bench``), over and over, in *ticks* of `TICK` steps. Models
 in lockstep with it, `CHUNK` steps of each model between two ticks, every step timed. A step's
 cost is divided by the Boids cost per agent-step of the ticks around it (a rolling mean over one
 whole flock cycle, 20 ticks, so every stage of the flock weighs the same), which cancels what
-load does to both. A small colony runs once before anything is timed (`warm_up`: compiled
-kernels loaded, first calls made). Each measure is then a ratio of mean costs in those units.
-The reference and 16 x runs are made `AREA_RUNS` times afresh (3: one run's ratios move by
-about 0.1 from run to run here), and measures 1, 2 and 4 are each the median run's; every run's
-values are printed below the table:
+load does to both. A small colony runs once before anything is timed (`warm_up`: compiled kernels
+loaded, first calls made), and what the process holds then (the models built, their terrains and
+shared tables) is frozen out of Python's garbage collector (``gc.freeze``) for the lockstep: a full
+collection then scans the run's own objects, not every model's setup. Each measure is then a ratio
+of mean costs in those units. The reference and 16 x runs are made `AREA_RUNS` times afresh (3: one
+run's ratios move by about 0.1 from run to run here), and measures 1, 2 and 4 are each the median
+run's; every run's values are printed below the table:
 
 1. **Boids.** The reference workload's mean cost per forager-step, in Boids agent-steps
    (target <= 1.0).
@@ -392,22 +394,31 @@ def lockstep(
     ``steps`` steps or until it stops; every step timed (CPU)."""
     warm_up()
     traces = {name: Trace(name, m.n_foragers) for name, m in models.items()}
-    boids.tick()
-    while True:
-        live = [n for n, m in models.items() if m.running and traces[n].steps < steps]
-        if not live:
-            break
-        for name in live:
-            model, trace = models[name], traces[name]
-            k = len(boids.ticks) - 1
-            for _ in range(chunk):
-                if not model.running or trace.steps >= steps:
-                    break
-                start = clock()
-                model.step()
-                trace.seconds.append(clock() - start)
-                trace.tick_of.append(k)
-            boids.tick()
+    # A full collection scans every object the process holds: the models' terrains and shared
+    # tables, and every model of the lockstep. Frozen before the run, they are left out, so a
+    # step pays for the collection of the run's own objects only (about 90 ms a full collection
+    # otherwise, charged to whichever model or tick happens to trigger it).
+    gc.collect()
+    gc.freeze()
+    try:
+        boids.tick()
+        while True:
+            live = [n for n, m in models.items() if m.running and traces[n].steps < steps]
+            if not live:
+                break
+            for name in live:
+                model, trace = models[name], traces[name]
+                k = len(boids.ticks) - 1
+                for _ in range(chunk):
+                    if not model.running or trace.steps >= steps:
+                        break
+                    start = clock()
+                    model.step()
+                    trace.seconds.append(clock() - start)
+                    trace.tick_of.append(k)
+                boids.tick()
+    finally:
+        gc.unfreeze()
     for name, trace in traces.items():
         trace.boids = [boids.reference(k) for k in trace.tick_of]
         trace.food_delivered = models[name].food_delivered

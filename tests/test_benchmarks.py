@@ -52,6 +52,27 @@ def test_colony_targets_tiny() -> None:
     assert "NOT met" in text or "met" in text
 
 
+def test_the_lockstep_runs_with_the_setup_frozen_out_of_the_collector() -> None:
+    """During the lockstep what the process held before it is frozen (``gc.freeze``), so a
+    full collection scans the run's objects only; afterwards the collector is as it was."""
+    import gc
+
+    model = tb.reference_model(foragers=2, steps=4)
+    seen: list[int] = []
+    step = model.step
+
+    def counting_step() -> None:
+        seen.append(gc.get_freeze_count())
+        step()
+
+    model.step = counting_step
+    before = gc.get_freeze_count()
+    trace = tb.lockstep({"m": model}, 4, _tiny_clock(), chunk=2)["m"]
+    assert trace.steps == 4 and len(seen) == 4
+    assert min(seen) > before  # the model itself, built before, is among the frozen
+    assert gc.get_freeze_count() == before
+
+
 def test_the_tiled_terrain_is_the_reference_at_the_same_density() -> None:
     """`tiled_model`: k x k copies of the reference terrain and food, the nest in tile
     (k // 2, k // 2): the obstacle share, vertex and food density are the reference's."""
