@@ -7,42 +7,43 @@ shortest return through what it knew at pickup (NaN for a strategy that keeps no
 the *true optimum* `Terrain.shortest_path` from the pickup point to the nest.
 
 **Coverage.** Fraction of the terrain's free area inside the union of the explored areas of all
-foragers. A forager's explored area is its memory's capsules (closed ones and the open one) when
-its strategy keeps a `TerrainMemory`, else the capsules of its own trajectory with its view radius
-(what it has looked at). `CoverageTracker` keeps the union incrementally with shapely: capsule rows
-it has already united are remembered (a set of 5-tuples, so capsules merged into several memories by
-map sharing are united once), new rows are grouped into chains (consecutive rows sharing an end
-point and a radius), each chain is one ``LineString.buffer`` (the union of the capsules of a
-polyline of one radius is its buffer). Chains lying wholly inside the union already (most of them
-once foragers walk known ground: 81 % on valley.toml) are dropped by one prepared ``contains`` test
-instead of being united; uniting them would change the union only by rounding (coverage equal to
-within an ulp or so); a chain whose bounding box (widened by its radius) lies in the union is
-dropped before its buffer is even made. A forager's open capsule grows along its line between two
-turning points: when its start and radius are those of the open capsule united for the same group
-last time and that one's end lies on it, only the stretch from that end on is united
-(`_open_stretch`; the two capsules' union is the whole capsule), and so is only the last stretch of
-the closed capsule it becomes at the next turning point. Uniting the whole capsule again would lay
-its sides over the last one's, a rounding apart, and GEOS's floating-point noding then fails its
-check and redoes the overlay with snapping, about 3 times the cost (most of the union's cost on a
-large terrain whose foragers are still exploring). For the same reason the buffers' vertices are put
-on a grid of a power of two near 1e-12 of the terrain's size: the corners of a stretch and the side
-ends of the piece before it, computed from directions a rounding apart, are then one vertex (they
-move by half a grid step at most). The union is kept as its *shell* (the union with its holes
-filled) less its *holes* (the pockets of unexplored ground it encloses, as disjoint polygons):
-new pieces are united with the shell, whose outline is the exploration's frontier only, and cut
-from the holes they meet; a hole the shell closes round is moved to the holes. An overlay costs
-its inputs' size, and on a large terrain half the union's vertices lie on its holes (uniting an
-update's pieces took 1.4 ms with the holes against 0.65 ms with the shell alone, 16 x
-valley.toml). The explored free area is the shell's area inside the terrain's rectangle (a
-rectangle clip) less its area inside each obstacle part (the obstacles within the rectangle, as
-disjoint polygons) less the holes' free areas. A part's share is measured again only when a
-united piece or a filled hole meets it and the shell did not cover it yet (to within rounding,
-1e-12 of its area; a covered part stays covered); a hole's area off the free space when it is
-made or cut (exactly 0 for a hole in the free space; a hole cut but not split loses that of what
-was cut off, a small piece). Exact in real arithmetic, equal to intersecting the union with the
-whole free space up to rounding (about 1e-15), at a cost that does not grow with the number of
-obstacles. Buffers approximate each disc by a polygon of ``4 * quad_segs`` sides (default 32), so
-coverage is low by at most about 0.6 % of the explored area. The model updates it every ``coverage_every`` steps and at
+foragers. A forager's explored area is its memory's capsules (closed ones and the open one) when its
+strategy keeps a `TerrainMemory`, else the capsules of its own trajectory with its view radius (what
+it has looked at). `CoverageTracker` keeps the union incrementally with shapely: capsule rows it has
+already united are remembered (a set of 5-tuples, so capsules merged into several memories by map
+sharing are united once), new rows are grouped into chains (consecutive rows sharing an end point
+and a radius), each chain is one ``LineString.buffer`` (the union of the capsules of a polyline of
+one radius is its buffer). Chains lying wholly inside the union already (most of them once foragers
+walk known ground: 81 % on valley.toml) are dropped by one prepared ``contains`` test instead of
+being united; uniting them would change the union only by rounding (coverage equal to within an ulp
+or so); a chain whose bounding box (widened by its radius) lies in the union is dropped before its
+buffer is even made. A forager's open capsule grows along its line between two turning points: when
+its start and radius are those of the open capsule united for the same group last time and that
+one's end lies on it, only the stretch from that end on is united (`_open_stretch`; the two
+capsules' union is the whole capsule), and so is only the last stretch of the closed capsule it
+becomes at the next turning point. Uniting the whole capsule again would lay its sides over the last
+one's, a rounding apart, and GEOS's floating-point noding then fails its check and redoes the
+overlay with snapping, about 3 times the cost (most of the union's cost on a large terrain whose
+foragers are still exploring). For the same reason the buffers' vertices are put on a grid of a
+power of two near 1e-12 of the terrain's size: the corners of a stretch and the side ends of the
+piece before it, computed from directions a rounding apart, are then one vertex (they move by half a
+grid step at most). The union is kept as its *shell* (the union with its holes filled) less its
+*holes* (the pockets of unexplored ground it encloses, as disjoint polygons): new pieces (those
+meeting no other piece set aside, `_union_of`: 68 % of them on 16 x valley.toml, whose foragers
+explore apart, 35 % on valley.toml) are united with the shell, whose outline is the exploration's
+frontier only, and cut from the holes they meet; a hole the shell closes round is moved to the
+holes. An overlay costs its inputs' size, and on a large terrain half the union's vertices lie on
+its holes (uniting an update's pieces took 1.4 ms with the holes against 0.65 ms with the shell
+alone, 16 x valley.toml). The explored free area is the shell's area inside the terrain's rectangle
+(a rectangle clip) less its area inside each obstacle part (the obstacles within the rectangle, as
+disjoint polygons) less the holes' free areas. A part's share is measured again only when a united
+piece or a filled hole meets it and the shell did not cover it yet (to within rounding, 1e-12 of its
+area; a covered part stays covered); a hole's area off the free space when it is made or cut
+(exactly 0 for a hole in the free space; a hole cut but not split loses that of what was cut off, a
+small piece). Exact in real arithmetic, equal to intersecting the union with the whole free space up
+to rounding (about 1e-15), at a cost that does not grow with the number of obstacles. Buffers
+approximate each disc by a polygon of ``4 * quad_segs`` sides (default 32), so coverage is low by at
+most about 0.6 % of the explored area. The model updates it every ``coverage_every`` steps and at
 the end (reporting the last value in between).
 
 **Efficiency.** Food delivered per unit of distance walked by the colony, and per forager-step.
@@ -325,7 +326,7 @@ class CoverageTracker:
             pieces = pieces[~self._inside(pieces)]
             if not len(pieces):
                 return
-        new = shapely.union_all(pieces)
+        new = _union_of(pieces)
         shell, born = _shell_and_holes(new if self._shell is None else self._shell.union(new))
         self._shell = shell
         holes, blocked = self._holes, self._hole_blocked
@@ -433,6 +434,22 @@ class CoverageTracker:
         if self._shell is None or not len(self._holes):
             return self._shell
         return self._shell.difference(shapely.union_all(self._holes))
+
+
+def _union_of(pieces: np.ndarray) -> Any:
+    """``shapely.union_all`` of polygons, pieces that meet no other one set aside (they join the
+    result as they are, with no overlay)."""
+    if len(pieces) < 3:
+        return shapely.union_all(pieces)
+    i = shapely.STRtree(pieces).query(pieces, predicate="intersects")[0]
+    alone = np.bincount(i, minlength=len(pieces)) == 1  # each meets itself
+    if not alone.any():
+        return shapely.union_all(pieces)
+    rest = pieces[~alone]
+    parts = [*pieces[alone]]
+    if len(rest):
+        parts.extend(shapely.get_parts(shapely.union_all(rest)))
+    return shapely.multipolygons(parts)
 
 
 def _shell_and_holes(geom: Any) -> tuple[Any, np.ndarray]:

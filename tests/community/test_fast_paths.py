@@ -27,6 +27,7 @@ from colony.community.metrics import (
     _keep_chains,
     _open_stretch,
     _shell_and_holes,
+    _union_of,
 )
 from colony.community.model import ColonyModel, make_terrain
 from colony.community.strategies import (
@@ -436,6 +437,30 @@ def loop_walk(cx: float, cy: float, half: float) -> list:
     """Legs round a square of side ``2 * half`` (4 units a step), back to the start."""
     n = max(1, round(half / 2))
     return [(np.array(v) * (2 * half / (2 * n)), 2 * n) for v in ((1, 0), (0, 1), (-1, 0), (0, -1))]
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    discs=st.lists(
+        st.tuples(st.floats(0.0, 200.0), st.floats(0.0, 200.0), st.floats(1.0, 30.0)),
+        min_size=1,
+        max_size=12,
+    )
+)
+def test_the_union_of_pieces_sets_lone_pieces_aside(discs):
+    """`_union_of`: pieces that meet no other join as they are; the result is shapely's union
+    of them all (a valid geometry covering the same ground), lone pieces kept vertex for vertex."""
+    pieces = np.array([Point(x, y).buffer(r, quad_segs=8) for x, y, r in discs])
+    got = _union_of(pieces)
+    want = shapely.union_all(pieces)
+    assert shapely.is_valid(got)
+    assert got.symmetric_difference(want).area <= 1e-12 * want.area
+    assert got.area == pytest.approx(want.area, rel=1e-12)
+    i, _ = shapely.STRtree(pieces).query(pieces, predicate="intersects")
+    alone = pieces[np.bincount(i, minlength=len(pieces)) == 1]
+    if len(pieces) >= 3:
+        wkb = {g.wkb for g in shapely.get_parts(got)}
+        assert all(g.wkb in wkb for g in alone)
 
 
 def test_shell_and_holes_give_back_the_geometry():
