@@ -36,15 +36,17 @@ holes. An overlay costs its inputs' size, and on a large terrain half the union'
 its holes (uniting an update's pieces took 1.4 ms with the holes against 0.65 ms with the shell
 alone, 16 x valley.toml). The explored free area is the shell's area inside the terrain's rectangle
 (a rectangle clip) less its area inside each obstacle part (the obstacles within the rectangle, as
-disjoint polygons) less the holes' free areas. A part's share is measured again only when a united
-piece or a filled hole meets it and the shell did not cover it yet (to within rounding, 1e-12 of its
-area; a covered part stays covered); a hole's area off the free space when it is made or cut
-(exactly 0 for a hole in the free space; a hole cut but not split loses that of what was cut off, a
-small piece). Exact in real arithmetic, equal to intersecting the union with the whole free space up
-to rounding (about 1e-15), at a cost that does not grow with the number of obstacles. Buffers
-approximate each disc by a polygon of ``4 * quad_segs`` sides (default 32), so coverage is low by at
-most about 0.6 % of the explored area. The model updates it every ``coverage_every`` steps and at
-the end (reporting the last value in between).
+disjoint polygons) less the holes' free areas. Each part keeps what of it the shell does not cover
+yet, cut like the holes by the pieces and filled holes that meet it, so its share is its area less
+that remainder's, with no overlay against the shell (whose size grows with the explored area); a
+part covered to within rounding (1e-12 of its area) is never cut again. A hole's area off the free
+space is measured when it is made or cut (exactly 0 for a hole in the free space; a hole cut but not
+split loses that of what was cut off, a small piece). Exact in real arithmetic, equal to
+intersecting the union with the whole free space up to rounding (about 1e-15), at a cost that does
+not grow with the number of obstacles. Buffers approximate each disc by a polygon of ``4 *
+quad_segs`` sides (default 32), so coverage is low by at most about 0.6 % of the explored area. The
+model updates it every ``coverage_every`` steps and at the end (reporting the last value in
+between).
 
 **Efficiency.** Food delivered per unit of distance walked by the colony, and per forager-step.
 """
@@ -242,21 +244,21 @@ class CoverageTracker:
         # The explored free area is measured as the shell's area in the rectangle less its area
         # in each obstacle part (obstacles within the rectangle, split into disjoint polygons)
         # less the holes' free areas: exact in real arithmetic, and a part's share changes only
-        # where a united piece or a filled hole meets it, so only those parts are measured again
+        # where a united piece or a filled hole meets it, so only those parts are cut again
         # (cost flat in the terrain's size, where intersecting the union with the whole free
         # space grows with it).
         self._rect = (0.0, 0.0, float(terrain.width), float(terrain.height))
         blocked = rect.intersection(obstacles) if obstacles is not None else None
         parts = shapely.get_parts(blocked) if blocked is not None else np.empty(0, dtype=object)
         self._parts = parts[shapely.area(parts) > 0] if len(parts) else parts
-        self._part_boxes = shapely.bounds(self._parts).reshape(-1, 4)
         self._part_tree = shapely.STRtree(self._parts)
         self._part_area = np.zeros(len(self._parts))  # the shell's area in each part
         # A part the shell covers (to within rounding) stays covered, as the shell only grows:
-        # it is never measured again.
+        # it is never cut again.
         self._covered = np.zeros(len(self._parts), dtype=bool)
-        self._full = shapely.area(self._parts) * (1.0 - 1e-12)
-        self._stale: set[int] = set()  # parts to measure again
+        self._full_area = shapely.area(self._parts)
+        self._stale: set[int] = set()  # parts cut since the last measure
+        self._part_left = self._parts.copy()  # what of each part the shell does not cover
         # Buffers' vertices go to a grid of a power of two near 1e-12 of the terrain's size:
         # vertices of two pieces meant to coincide (computed from directions a rounding apart)
         # then do, where a rounding apart they make GEOS redo the overlay by snapping.
@@ -348,10 +350,19 @@ class CoverageTracker:
         self._united = True
         if len(self._parts):
             # Only the parts that the united pieces or the holes filled in the shell meet (not
-            # just their boxes) can change.
-            grown = np.concatenate([pieces, born]) if len(born) else pieces
-            near = self._part_tree.query(grown, predicate="intersects")[1]
-            self._stale.update(near[~self._covered[near]].tolist())
+            # just their boxes) can change: they lose what those cover.
+            near = np.unique(self._part_tree.query(pieces, predicate="intersects")[1])
+            near = near[~self._covered[near]]
+            if len(near):
+                self._part_left[near] = shapely.difference(self._part_left[near], new)
+                self._stale.update(near.tolist())
+            if len(born):
+                filled = born[0] if len(born) == 1 else shapely.union_all(born)
+                near = np.unique(self._part_tree.query(born, predicate="intersects")[1])
+                near = near[~self._covered[near]]
+                if len(near):
+                    self._part_left[near] = shapely.difference(self._part_left[near], filled)
+                    self._stale.update(near.tolist())
 
     def _inside(self, geoms: np.ndarray) -> np.ndarray:
         """Which geometries lie in the union: in its shell, meeting none of its holes."""
@@ -410,13 +421,11 @@ class CoverageTracker:
         """Coverage now: explored free area over free area (also stored in ``value``)."""
         if self._united and self.free_area > 0:
             union = self._shell
-            for i in sorted(self._stale):
-                near = shapely.clip_by_rect(union, *self._part_boxes[i].tolist())
-                try:
-                    self._part_area[i] = near.intersection(self._parts[i]).area
-                except shapely.errors.GEOSException:  # a rectangle clip need not be valid
-                    self._part_area[i] = union.intersection(self._parts[i]).area
-                self._covered[i] = self._part_area[i] >= self._full[i]
+            stale = np.fromiter(self._stale, dtype=np.intp, count=len(self._stale))
+            if len(stale):
+                left = shapely.area(self._part_left[stale])
+                self._part_area[stale] = self._full_area[stale] - left
+                self._covered[stale] = left <= self._full_area[stale] * 1e-12
             self._stale.clear()
             inside = float(shapely.clip_by_rect(union, *self._rect).area)
             blocked = math.fsum(self._part_area.tolist())
