@@ -390,8 +390,12 @@ def test_a_walk_united_stretch_by_stretch_covers_its_capsules(start, legs, every
     """The union kept with open capsules united stretch by stretch is the union of the walk's
     whole capsules (shapely's union of each capsule's buffer) up to how buffers approximate
     discs at turning points (chords of one circle taken at other angles); along one straight
-    leg, a single growing capsule, exactly (up to rounding)."""
+    leg, a single growing capsule, exactly (up to rounding) unless its steps are below 1e-2 of
+    the radius: capsules a hair apart (their arcs nearly on top of each other) make GEOS's
+    overlay fall back on snapping, which moves the union by slivers of about that hair's
+    width (relative area up to 3e-7 measured, for steps of 1e-5 to 2e-3 of radius 25)."""
     legs = [(np.array([vx, vy]), n) for vx, vy, n in legs]
+    step = min(float(np.hypot(*v)) for v, _ in legs)
     groups = walk_groups(start, legs, every)
     if not groups:
         return
@@ -409,7 +413,8 @@ def test_a_walk_united_stretch_by_stretch_covers_its_capsules(start, legs, every
     )
     got = tracker.explored
     if len(legs) == 1 or len(rows) == 1:
-        assert got.symmetric_difference(whole).area <= 1e-9 * whole.area
+        exact = 1e-9 if step >= 0.25 else 1e-6
+        assert got.symmetric_difference(whole).area <= exact * whole.area
     # Each turning point's disc is drawn by other chords, a sliver of at most about 1 - the
     # 32-gon's share of the disc (0.6 %) of a disc each; the leg bands agree exactly.
     disc = math.pi * 25.0**2
