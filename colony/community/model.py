@@ -43,6 +43,7 @@ from colony.community.metrics import (
 )
 from colony.community.strategies import STRATEGIES, make_strategy
 from colony.terrain import Terrain, TerrainParams, generate_terrain
+from colony.terrain.shortest import DistanceField, distance_field
 
 __all__ = [
     "ColonyDataCollector",
@@ -303,6 +304,7 @@ class ColonyModel(mesa.Model):
             self.foragers.append(Forager(self, nav, self.nest, self.capacity))
         self._state_counts: dict[ForagerState, int] = {}
         self._paths: dict[tuple[tuple[float, float], tuple[float, float]], float] = {}
+        self._nest_field: DistanceField | None = None
         self.coverage_tracker = CoverageTracker(self.terrain)
         self._cov_rows = [0] * self.n_foragers
         self._cov_step = 0
@@ -407,14 +409,19 @@ class ColonyModel(mesa.Model):
         self._nest_group = key
 
     def true_return(self, point: tuple[float, float]) -> float:
-        """`Terrain.shortest_path` length from ``point`` to the nest.
+        """The shortest path length from ``point`` to the nest (`Terrain.shortest_path`'s, up
+        to rounding).
 
-        Cached: pickups happen exactly at the patches, so a run asks for a few points only.
+        From the nest's `colony.terrain.shortest.DistanceField`, made at the first call (one
+        Dijkstra from the nest serves every trip), and cached: pickups happen exactly at the
+        patches, so a run asks for a few points only.
         """
         key = (point, self.nest)
         length = self._paths.get(key)
         if length is None:
-            length = self._paths[key] = float(self.terrain.shortest_path(point, self.nest)[0])
+            if self._nest_field is None:
+                self._nest_field = distance_field(self.terrain, self.nest)
+            length = self._paths[key] = self._nest_field.length_from(point)
         return length
 
     def _update_coverage(self) -> None:

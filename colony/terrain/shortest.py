@@ -37,6 +37,16 @@ index order, as when all are tested, so ties resolve as they did: the same lengt
 On the bench's 16 x terrain (6,000 vertices), 30 queries up to 1,000 from the nest: 2.7 ms a
 query before, 1.0 ms after; 0.26 ms both on its 375-vertex reference terrain.
 
+**Distance field.** Many queries to one goal (the nest: every trip's true optimum) share one
+Dijkstra from the goal: `distance_field` keeps the length of the shortest path from every vertex
+to it, and a query from ``p`` is then the least ``|p v| + to_goal[v]`` over the vertices ``v``
+tangent w.r.t. ``p`` that ``p`` sees (the first corner of a shortest path is one of them, and
+the rest of the path is the reduced graph's, so this is the shortest length), or ``|p goal|``
+when that segment is free. Candidates are tested for sight in increasing order of that sum, so
+the first one seen is the answer, usually after a handful of sight lines where a query from
+scratch tests every vertex within its reach. Lengths equal `shortest_path`'s up to rounding
+(the sums run the other way).
+
 No path: ``(math.inf, [])`` when an end point is not finite, lies outside the terrain
 rectangle or strictly inside an obstacle, or the goal cannot be reached. (On a valid terrain the
 free space is connected: obstacles never touch, and their boundaries are free to walk along, so
@@ -60,7 +70,7 @@ from colony.terrain.tangent import tangent_from, tangent_mask
 if TYPE_CHECKING:
     from colony.terrain.terrain import Terrain
 
-__all__ = ["PathGraph", "path_graph", "shortest_path", "sight"]
+__all__ = ["DistanceField", "PathGraph", "distance_field", "path_graph", "shortest_path", "sight"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -223,3 +233,70 @@ def shortest_path(terrain: Terrain, a: Any, b: Any) -> tuple[float, list[tuple[f
         corners.append((float(terrain.vertices[u, 0]), float(terrain.vertices[u, 1])))
         u = int(pred[u])
     return length, [start, *reversed(corners), goal]
+
+
+@dataclass(frozen=True, eq=False)
+class DistanceField:
+    """Shortest path lengths to one goal from every vertex (see the module docstring).
+
+    Attributes:
+        terrain: The terrain.
+        goal: ``(x, y)`` the goal.
+        to_goal: ``(n,)`` length of the shortest path from each vertex to the goal (inf: none).
+    """
+
+    terrain: Terrain
+    goal: tuple[float, float]
+    to_goal: np.ndarray
+
+    def length_from(self, point: Any) -> float:
+        """The shortest path length from ``point`` to the goal (`shortest_path`'s, up to
+        rounding; ``math.inf`` when there is none)."""
+        terrain = self.terrain
+        a = np.asarray(point, dtype=np.float64).reshape(-1)
+        b = np.array(self.goal, dtype=np.float64)
+        if not (_usable(terrain, a) and _usable(terrain, b)):
+            return math.inf
+        if float(a[0]) == self.goal[0] and float(a[1]) == self.goal[1]:
+            return 0.0
+        if terrain.is_free(a, b):
+            return float(np.hypot(*(b - a)))
+        cand = np.flatnonzero(tangent_from(terrain, a))
+        cand = cand[np.isfinite(self.to_goal[cand])]
+        total = np.hypot(*(terrain.vertices[cand] - a).T) + self.to_goal[cand]
+        order = np.argsort(total, kind="stable")
+        batch = 8
+        for lo in range(0, order.shape[0], batch):
+            at = order[lo : lo + batch]
+            froms = np.broadcast_to(a, (at.shape[0], 2))
+            free = np.asarray(terrain.segments_free(froms, terrain.vertices[cand[at]]), dtype=bool)
+            if free.any():
+                return float(total[at[int(np.argmax(free))]])
+            batch *= 2
+        return math.inf
+
+
+def distance_field(terrain: Terrain, goal: Any) -> DistanceField:
+    """The `DistanceField` to ``goal``: one Dijkstra from it over the reduced graph.
+
+    Raises:
+        ValueError: ``goal`` is not a free point of the terrain.
+    """
+    g = np.asarray(goal, dtype=np.float64).reshape(-1)
+    if not _usable(terrain, g):
+        raise ValueError(f"goal: not a free point of the terrain ({goal!r})")
+    graph = path_graph(terrain)
+    n = graph.n
+    seen, dist = sight(terrain, g)
+    nnz = graph.indices.shape[0]
+    matrix = csr_matrix(
+        (
+            np.concatenate([graph.data, dist]),
+            np.concatenate([graph.indices, seen.astype(np.int32)]),
+            np.concatenate([graph.indptr, [nnz + seen.shape[0]]]),
+        ),
+        shape=(n + 1, n + 1),
+    )
+    far = dijkstra(matrix, directed=True, indices=n)[:n]
+    far.setflags(write=False)
+    return DistanceField(terrain, (float(g[0]), float(g[1])), far)

@@ -685,9 +685,11 @@ def test_true_returns_are_the_shortest_paths_cached():
     model = ColonyModel(**{**MODEL_KW, "strategy": "omniscient", "max_steps": 2, "seed": 1})
     for patch in model.food.patches:
         want = float(model.terrain.shortest_path(patch.position, model.nest)[0])
-        assert model.true_return(patch.position) == want
-        assert model.true_return(patch.position) == want  # from the cache
+        got = model.true_return(patch.position)  # from the nest's distance field
+        assert got == pytest.approx(want, rel=1e-12)
+        assert model.true_return(patch.position) == got  # from the cache
     assert len(model._paths) == len(model.food)
+    assert model._nest_field is not None and model._nest_field.goal == model.nest
 
 
 def test_trajectories_are_built_when_read_and_are_a_copy():

@@ -9,10 +9,12 @@ import networkx as nx
 import numpy as np
 import pytest
 import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from colony.terrain import Terrain
 from colony.terrain.generator import generate_terrain
-from colony.terrain.shortest import path_graph
+from colony.terrain.shortest import distance_field, path_graph
 from tests.terrain._random_terrain import random_terrain
 from tests.terrain.test_visibility import SMALL_GEN, free_oracle, tpn_oracle
 
@@ -268,3 +270,60 @@ def test_matches_dijkstra_on_the_full_visibility_graph(seed):
         length, points = t.shortest_path(a, b)
         assert length == pytest.approx(want, rel=1e-9)
         check_path(t, a, b, length, points)
+
+
+# ---------------------------------------------------------------------- distance field
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    seed=st.integers(0, 10_000),
+    snap=st.sampled_from([None, 1.0]),
+    generated=st.booleans(),
+)
+def test_the_distance_field_gives_the_shortest_path_lengths(seed, snap, generated):
+    """`distance_field` to one goal, then a query from each of several free points: the
+    lengths of `shortest_path` (checked itself against networkx above), up to rounding, on
+    random terrains, snapped ones (collinear vertices, axis-parallel edges) and generated ones;
+    from the goal itself 0, and from a vertex too."""
+    if generated:
+        t = generate_terrain(SMALL_GEN, seed % 50)
+    else:
+        t = random_terrain(seed, cells=3, snap=snap)
+    rng = np.random.default_rng(seed)
+    points = random_free_points(t, rng, 7)
+    goal, starts = points[0], [*points[1:], t.vertices[int(rng.integers(t.n_vertices))]]
+    field = distance_field(t, goal)
+    assert field.length_from(goal) == 0.0
+    for p in starts:
+        want = t.shortest_path(p, goal)[0]
+        assert field.length_from(p) == pytest.approx(want, rel=1e-12, abs=1e-12)
+
+
+def test_the_distance_field_outside_the_free_space():
+    t = Terrain.from_polygons([SQUARE], 10, 10)
+    field = distance_field(t, (9.0, 9.0))
+    assert field.length_from((3, 3)) == math.inf  # inside the obstacle
+    assert field.length_from((11, 1)) == math.inf  # outside the bounds
+    assert field.length_from((np.nan, 1)) == math.inf
+    assert field.length_from((1, 1)) == pytest.approx(t.shortest_path((1, 1), (9, 9))[0])
+    assert field.length_from((5, 5)) == pytest.approx(math.sqrt(32))  # in straight sight
+    with pytest.raises(ValueError, match="goal"):
+        distance_field(t, (3.0, 3.0))
+
+
+def test_the_distance_field_of_an_enclosure():
+    """No path into an enclosure (overlapping bars, built without validation): inf."""
+    bars = [
+        [(2, 2), (3, 2), (3, 8), (2, 8)],
+        [(7, 2), (8, 2), (8, 8), (7, 8)],
+        [(1.5, 1.5), (8.5, 1.5), (8.5, 2.5), (1.5, 2.5)],
+        [(1.5, 7.5), (8.5, 7.5), (8.5, 8.5), (1.5, 8.5)],
+    ]
+    rings = [np.array(r, dtype=float) for r in bars]
+    t = Terrain._from_rings(rings, [shapely.Polygon(r) for r in rings], 10.0, 10.0, None)
+    field = distance_field(t, (0.5, 0.5))
+    assert field.length_from((5, 5)) == math.inf
+    assert field.length_from((9.5, 9.5)) == pytest.approx(
+        t.shortest_path((9.5, 9.5), (0.5, 0.5))[0]
+    )
