@@ -20,7 +20,7 @@ load does to both. A small colony runs once before anything is timed (`warm_up`:
 loaded, first calls made), and what the process holds then (the models built, their terrains and
 shared tables) is frozen out of Python's garbage collector (``gc.freeze``) for the lockstep: a full
 collection then scans the run's own objects, not every model's setup. Each measure is then a ratio
-of mean costs in those units. The reference and 16 x runs are made `AREA_RUNS` times afresh (3: one
+of mean costs in those units. The reference and 16 x runs are made `AREA_RUNS` times afresh (5: one
 run's ratios move by about 0.1 from run to run here), and measures 1, 2 and 4 are each the median
 run's; every run's values are printed below the table:
 
@@ -146,10 +146,11 @@ CHUNK = 20
 """Colony steps of each model between two metronome ticks."""
 
 AREA_SCALE = 4
-AREA_RUNS = 3
-"""Times the reference and 16 x runs are made afresh; each of targets 1, 2 and 4 is the median
-run's (one run's ratio moves by about 0.1 from run to run on this shared machine)."""
 """Tiles (and generator scale) per side of the 16 x area terrain."""
+AREA_RUNS = 5
+"""Times the reference and 16 x runs are made afresh; each of targets 1, 2 and 4 is the median
+run's (one run's area ratio moves by about 0.1 from run to run on this shared machine: five runs
+of the same code gave 1.24 to 1.35)."""
 FEW, MANY = 10, 200
 HALF_PARAMS = TerrainParams(width=4500.0, height=4500.0, circles=1250, max_failures=5000)
 """``memory_bench``'s terrain of about 10,000 vertices (seed `HALF_SEED`)."""
