@@ -1,9 +1,12 @@
-"""Colony benchmark: the cost per forager-step against Mesa's own BoidFlockers, in one process.
+"""Colony benchmark: a quick look at the cost per forager-step against Mesa's BoidFlockers.
 
-The explorer strategy on ``scenarios/valley.toml`` with 10 and with 100 foragers, against an
-agent-step of Mesa's BoidFlockers example (200 boids), all timed in this process so that the
-ratio is independent of the machine. The target (issue 8): a forager-step costs at most 1.0 x a
-Boids agent-step.
+The explorer strategy on ``scenarios/valley.toml`` with 10 and with 100 foragers for the first
+300 steps (exploring from the nest, the dearest phase of a run), against an agent-step of Mesa's
+BoidFlockers example (200 boids), timed one after the other in this process, each on a fresh
+terrain whose shared tables it builds in its first steps. A rough figure, printed without a
+verdict: issue 8's target (a forager-step at most 1.0 x a Boids agent-step, 50 foragers for
+2,000 steps) is measured by the ``targets`` section (`benchmarks.targets_bench`), interleaved
+with Boids and after a warm-up.
 """
 
 from __future__ import annotations
@@ -49,12 +52,10 @@ def run() -> list[tuple[str, str]]:
     rows = [("Mesa BoidFlockers, 200 boids: µs per agent-step", f"{boids:.1f}")]
     for n in (10, 100):
         cost = _colony_us_per_forager_step(n)
-        ratio = cost / boids
-        met = "met" if ratio <= 1.0 else "NOT met"
         rows.append(
             (
-                f"valley.toml, explorer, {n} foragers, {STEPS} steps: µs per forager-step",
-                f"{cost:.1f} ({ratio:.2f} x Boids; target <= 1.0: {met})",
+                f"valley.toml, explorer, {n} foragers, first {STEPS} steps: µs per forager-step",
+                f"{cost:.1f} ({cost / boids:.2f} x Boids; the target: see the targets section)",
             )
         )
     return rows
