@@ -103,9 +103,12 @@ def test_concave_pocket():
     check_path(t, (5, 4.5), (9, 5), length, points)
 
 
-def test_enclosed_goal_is_unreachable():
-    # On a valid terrain the free space is connected (obstacles never touch and their outlines can
-    # be walked along), so an enclosure needs overlapping bars, built without validation.
+def enclosure() -> Terrain:
+    """Four bars enclosing the square [3, 7]^2 of a 10 x 10 terrain.
+
+    On a valid terrain the free space is connected (obstacles never touch and their outlines can
+    be walked along), so an enclosure needs overlapping bars, built without validation.
+    """
     bars = [
         [(2, 2), (3, 2), (3, 8), (2, 8)],
         [(7, 2), (8, 2), (8, 8), (7, 8)],
@@ -113,7 +116,11 @@ def test_enclosed_goal_is_unreachable():
         [(1.5, 7.5), (8.5, 7.5), (8.5, 8.5), (1.5, 8.5)],
     ]
     rings = [np.array(r, dtype=float) for r in bars]
-    t = Terrain._from_rings(rings, [shapely.Polygon(r) for r in rings], 10.0, 10.0, None)
+    return Terrain._from_rings(rings, [shapely.Polygon(r) for r in rings], 10.0, 10.0, None)
+
+
+def test_enclosed_goal_is_unreachable():
+    t = enclosure()
     assert t.shortest_path((0.5, 0.5), (5, 5)) == (math.inf, [])
     assert t.shortest_path((5, 5), (0.5, 9.5)) == (math.inf, [])
     assert t.shortest_path((4, 4), (6, 6))[0] == pytest.approx(math.sqrt(8))  # both inside
@@ -314,14 +321,7 @@ def test_the_distance_field_outside_the_free_space():
 
 def test_the_distance_field_of_an_enclosure():
     """No path into an enclosure (overlapping bars, built without validation): inf."""
-    bars = [
-        [(2, 2), (3, 2), (3, 8), (2, 8)],
-        [(7, 2), (8, 2), (8, 8), (7, 8)],
-        [(1.5, 1.5), (8.5, 1.5), (8.5, 2.5), (1.5, 2.5)],
-        [(1.5, 7.5), (8.5, 7.5), (8.5, 8.5), (1.5, 8.5)],
-    ]
-    rings = [np.array(r, dtype=float) for r in bars]
-    t = Terrain._from_rings(rings, [shapely.Polygon(r) for r in rings], 10.0, 10.0, None)
+    t = enclosure()
     field = distance_field(t, (0.5, 0.5))
     assert field.length_from((5, 5)) == math.inf
     assert field.length_from((9.5, 9.5)) == pytest.approx(
