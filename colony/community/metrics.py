@@ -4,7 +4,8 @@
 *out length* is the distance walked from departure to pickup, its *return length* the distance
 from pickup to the nest; the *known optimum* is what the forager's strategy reported as the
 shortest return through what it knew at pickup (NaN for a strategy that keeps no map: Bug2),
-the *true optimum* `Terrain.shortest_path` from the pickup point to the nest.
+the *true optimum* the length of `Terrain.shortest_path` from the pickup point to the nest (the
+model reads it from the nest's distance field, `colony.terrain.shortest.DistanceField`).
 
 **Coverage.** Fraction of the terrain's free area inside the union of the explored areas of all
 foragers. A forager's explored area is its memory's capsules (closed ones and the open one) when its
@@ -351,18 +352,17 @@ class CoverageTracker:
         if len(self._parts):
             # Only the parts that the united pieces or the holes filled in the shell meet (not
             # just their boxes) can change: they lose what those cover.
-            near = np.unique(self._part_tree.query(pieces, predicate="intersects")[1])
-            near = near[~self._covered[near]]
-            if len(near):
-                self._part_left[near] = shapely.difference(self._part_left[near], new)
-                self._stale.update(near.tolist())
+            self._cut_parts(pieces, new)
             if len(born):
-                filled = born[0] if len(born) == 1 else shapely.union_all(born)
-                near = np.unique(self._part_tree.query(born, predicate="intersects")[1])
-                near = near[~self._covered[near]]
-                if len(near):
-                    self._part_left[near] = shapely.difference(self._part_left[near], filled)
-                    self._stale.update(near.tolist())
+                self._cut_parts(born, born[0] if len(born) == 1 else shapely.union_all(born))
+
+    def _cut_parts(self, by: np.ndarray, cut: Any) -> None:
+        """The uncovered parts that geometries ``by`` meet lose ``cut`` (their union)."""
+        near = np.unique(self._part_tree.query(by, predicate="intersects")[1])
+        near = near[~self._covered[near]]
+        if len(near):
+            self._part_left[near] = shapely.difference(self._part_left[near], cut)
+            self._stale.update(near.tolist())
 
     def _inside(self, geoms: np.ndarray) -> np.ndarray:
         """Which geometries lie in the union: in its shell, meeting none of its holes."""
@@ -385,7 +385,8 @@ class CoverageTracker:
         left = shapely.difference(holes, new)
         n = shapely.get_num_geometries(left)
         one = (n == 1) & (shapely.area(left) > 0)
-        out, out_blocked = [left[one & (blocked == 0)]], [np.zeros(np.sum(one & (blocked == 0)))]
+        free = one & (blocked == 0)
+        out, out_blocked = [left[free]], [np.zeros(int(free.sum()))]
         part = np.flatnonzero(one & (blocked > 0))
         if len(part):
             bits = shapely.intersection(holes[part], new)
@@ -420,14 +421,13 @@ class CoverageTracker:
     def measure(self) -> float:
         """Coverage now: explored free area over free area (also stored in ``value``)."""
         if self._united and self.free_area > 0:
-            union = self._shell
             stale = np.fromiter(self._stale, dtype=np.intp, count=len(self._stale))
             if len(stale):
                 left = shapely.area(self._part_left[stale])
                 self._part_area[stale] = self._full_area[stale] - left
                 self._covered[stale] = left <= self._full_area[stale] * 1e-12
             self._stale.clear()
-            inside = float(shapely.clip_by_rect(union, *self._rect).area)
+            inside = float(shapely.clip_by_rect(self._shell, *self._rect).area)
             blocked = math.fsum(self._part_area.tolist())
             holes = math.fsum((shapely.area(self._holes) - self._hole_blocked).tolist())
             measured = (inside - blocked - holes) / self.free_area
