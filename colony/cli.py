@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, get_args
 
-from colony.output import csv_bytes, json_safe, write_folder
+from colony.output import csv_bytes, json_safe
 from colony.scenario import Scenario, ScenarioError, StrategyName, check_scenario, load_scenario
 
 if TYPE_CHECKING:
@@ -51,8 +51,29 @@ def _load(path: str, seed: int | None) -> Scenario:
     return scenario
 
 
+def _write_files(outputs: list[tuple[str, Path, bytes]], command: str) -> int:
+    """Write a command's files all or nothing (`colony.outdir.write_files`); the exit status."""
+    from colony.outdir import write_files
+
+    try:
+        write_files([(path, data) for _, path, data in outputs], command=command)
+    except OSError as exc:
+        option = next((o for o, p, _ in outputs if str(p) == exc.filename), outputs[0][0])
+        kept = " and ".join(str(p) for _, p, _ in outputs)
+        were = "is as it was" if len(outputs) == 1 else "are as they were"
+        print(
+            f"error: {option}: cannot write {exc.filename}: {exc.strerror}; nothing written: "
+            f"{kept} {were}",
+            file=sys.stderr,
+        )
+        return 1
+    for _, path, _ in outputs:
+        print(f"wrote {path}")
+    return 0
+
+
 def _cmd_terrain(args: argparse.Namespace) -> int:
-    from colony.output import write_bytes
+    from colony.outdir import check_out_file
     from colony.terrain import generate_terrain
     from colony.viz.draw import figure_bytes, terrain_figure
 
@@ -61,18 +82,23 @@ def _cmd_terrain(args: argparse.Namespace) -> int:
     geojson = args.geojson
     if png is None and geojson is None:
         png = Path("results") / scenario.name / "terrain.png"
+    problems = []
+    for option, path in (("--png", png), ("--geojson", geojson)):
+        if path is not None:
+            problems += check_out_file(path, option=option)
+    if problems:
+        return _fail(problems)
     terrain = generate_terrain(scenario.terrain, scenario.run.seed)
     # Render everything in memory first, so that a failure writes nothing.
-    outputs: list[tuple[Path, bytes]] = []
+    outputs: list[tuple[str, Path, bytes]] = []
     if png is not None:
         title = f"{scenario.name}, seed {scenario.run.seed}: {terrain.n_obstacles} obstacles"
         fig = terrain_figure(terrain, construction=args.construction, title=title)
-        outputs.append((Path(png), figure_bytes(fig)))
+        outputs.append(("--png", Path(png), figure_bytes(fig)))
     if geojson is not None:
-        outputs.append((Path(geojson), terrain.to_geojson().encode()))
-    for path, data in outputs:
-        write_bytes(path, data)
-        print(f"wrote {path}")
+        outputs.append(("--geojson", Path(geojson), terrain.to_geojson().encode()))
+    if _write_files(outputs, "terrain"):
+        return 1
     print(
         f"{terrain.n_obstacles} obstacles, {terrain.n_vertices} vertices, "
         f"free area {terrain.free_area / (terrain.width * terrain.height):.1%}"
@@ -195,7 +221,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
         scenario = scenario.model_copy(
             update={"colony": scenario.colony.model_copy(update={"strategy": args.strategy})}
         )
-    problems = check_scenario(scenario)
+    from colony.outdir import check_out_folder, write_folder
+
+    out = args.out if args.out is not None else Path("results") / scenario.name
+    problems = check_out_folder(out, option="--out", replace=args.replace)
+    problems += check_scenario(scenario)
     if problems:
         return _fail(problems)
     from tqdm import tqdm
@@ -203,9 +233,6 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from colony.community.model import ColonyModel
     from colony.community.strategies import StrategyUnavailableError
 
-    out = args.out if args.out is not None else Path("results") / scenario.name
-    if out.exists() and not out.is_dir():
-        return _fail([f"--out: {out} exists and is not a folder"])
     try:
         model = ColonyModel.from_scenario(scenario)
     except StrategyUnavailableError as exc:
@@ -228,7 +255,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
     files = run_outputs(model, scenario, wall)
     if recorder is not None:
         files["run.gif"] = recorder.finish()
-    write_folder(out, files)
+    try:
+        write_folder(out, files)
+    except OSError as exc:
+        kept = f"{out} is as it was" if out.exists() else f"nothing is at {out}"
+        print(f"error: --out: cannot write {out}: {exc.strerror}; {kept}", file=sys.stderr)
+        return 1
     print(
         f"wrote {out}: {model.steps} steps, {model.food_delivered} of "
         f"{model.food.initial + model.food.regrown} food delivered in {len(model.trips)} trips, "
@@ -243,7 +275,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def _cmd_explore(args: argparse.Namespace) -> int:
     """One explorer from the start to the goal and back home, drawn as the paper's figure 17."""
     from colony.explorer import Explorer, ExplorerStatus
-    from colony.output import write_bytes
+    from colony.outdir import check_out_file
     from colony.terrain import generate_terrain
     from colony.viz.draw import explorer_figure, figure_bytes
 
@@ -255,6 +287,8 @@ def _cmd_explore(args: argparse.Namespace) -> int:
         problems.append(f"--view-radius: must exceed the speed (got {args.view_radius})")
     if args.max_steps < 1:
         problems.append(f"--max-steps: must be at least 1 (got {args.max_steps})")
+    png = args.png if args.png is not None else Path("results") / scenario.name / "explore.png"
+    problems += check_out_file(png, option="--png")
     if problems:
         return _fail(problems)
     terrain = generate_terrain(scenario.terrain, scenario.run.seed)
@@ -312,7 +346,6 @@ def _cmd_explore(args: argparse.Namespace) -> int:
     walked_back = ex.distance_walked - walked_out
     true, _ = terrain.shortest_path(start, goal)
 
-    png = args.png if args.png is not None else Path("results") / scenario.name / "explore.png"
     verdict = "reached" if reached else ("gave up" if gave_up else "unreachable")
     title = (
         f"{scenario.name}, seed {scenario.run.seed}: speed {args.speed:g}, view radius "
@@ -321,8 +354,8 @@ def _cmd_explore(args: argparse.Namespace) -> int:
     fig = explorer_figure(
         terrain, ex.memory, out_path=out, back_path=back, start=start, goal=goal, title=title
     )
-    write_bytes(Path(png), figure_bytes(fig))
-    print(f"wrote {png}")
+    if _write_files([("--png", Path(png), figure_bytes(fig))], "explore"):
+        return 1
     print(f"start: {start[0]:.3f} {start[1]:.3f}")
     if reached:
         print(f"out length: {walked_out:.3f} ({steps_out} steps)")
@@ -359,11 +392,19 @@ def build_parser() -> argparse.ArgumentParser:
         "run",
         help="run a scenario",
         description="Run a scenario and write terrain.geojson, model.csv, trajectories.csv, "
-        "trips.csv, summary.json and final.png into a folder, atomically.",
+        "trips.csv, summary.json, final.png and manifest.json (colony's marker: what it wrote) "
+        "into a folder. A previous output is replaced atomically (at every instant the folder "
+        "holds the old or the new output); a folder colony did not write is refused unless "
+        "--replace is given.",
     )
     p.add_argument("scenario", help="scenario TOML file")
     p.add_argument(
         "--out", type=Path, default=None, help="output folder (default results/<scenario name>)"
+    )
+    p.add_argument(
+        "--replace",
+        action="store_true",
+        help="replace --out even if colony did not write it (everything in it is deleted)",
     )
     p.add_argument("--steps", type=int, default=None, help="override [run] steps")
     p.add_argument("--seed", type=int, default=None, help="override [run] seed")

@@ -2,27 +2,62 @@
 
 Each writer writes to a temporary file in the destination's folder and renames it into place
 (`os.replace` is atomic on POSIX), so an interrupted run leaves either the old file or the new one.
+Whole output folders (their marker, the checks before a run, the atomic swap) are
+`colony.outdir`'s.
+
+`fault_point` marks the moments of a write at which the tests kill the writing process
+(``COLONY_TEST_KILL_AT``); without that variable it does nothing.
 """
 
 from __future__ import annotations
 
 import math
 import os
-import shutil
+import signal
 import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import IO, Any
 
 __all__ = [
+    "KILL_ENV",
+    "TRACE_ENV",
     "atomic_write",
     "csv_bytes",
     "csv_value",
+    "fault_point",
     "json_safe",
+    "umask",
     "write_bytes",
-    "write_folder",
     "write_text",
 ]
+
+KILL_ENV = "COLONY_TEST_KILL_AT"
+"""Tests only: the number of the `fault_point` at which the process kills itself (SIGKILL)."""
+TRACE_ENV = "COLONY_TEST_TRACE"
+"""Tests only: a file to which each `fault_point` appends its number and label."""
+
+_faults = 0
+
+
+def fault_point(label: str) -> None:
+    """A moment of a write at which a kill must leave the old or the new output, never neither.
+
+    Counts the moments of this process. With ``COLONY_TEST_KILL_AT=N`` in the environment the
+    N-th kills the process with SIGKILL, as a power cut or ``kill -9`` would; with
+    ``COLONY_TEST_TRACE=FILE`` each appends ``N label`` to FILE. Without either it does nothing.
+    """
+    at = os.environ.get(KILL_ENV)
+    trace = os.environ.get(TRACE_ENV)
+    if at is None and trace is None:
+        return
+    global _faults
+    _faults += 1
+    if trace:
+        with open(trace, "a", encoding="utf-8") as handle:
+            handle.write(f"{_faults} {label}\n")
+    if at is not None and at.strip() == str(_faults):
+        os.kill(os.getpid(), signal.SIGKILL)
 
 
 def atomic_write(path: str | Path, write: Callable[[IO[bytes]], Any]) -> Path:
@@ -44,15 +79,18 @@ def atomic_write(path: str | Path, write: Callable[[IO[bytes]], Any]) -> Path:
             handle.flush()
             os.fsync(handle.fileno())
         # mkstemp makes the file private (0600); give it the usual mode for new files.
-        os.chmod(tmp, 0o666 & ~_umask())
+        os.chmod(tmp, 0o666 & ~umask())
+        fault_point(f"{path.name}: written beside")
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+    fault_point(f"{path.name}: replaced")
     return path
 
 
-def _umask() -> int:
+def umask() -> int:
+    """This process's umask (the mode bits new files and folders do not get)."""
     mask = os.umask(0)
     os.umask(mask)
     return mask
@@ -99,33 +137,3 @@ def json_safe(value: Any) -> Any:
     if isinstance(value, float) and not math.isfinite(value):
         return None
     return value
-
-
-def write_folder(out: Path, files: dict[str, bytes]) -> Path:
-    """Write files into a new folder and rename it to ``out`` (replacing an old one).
-
-    The files go into a hidden temporary folder beside ``out``; only when all are written is it
-    renamed into place, so an interrupted run leaves no partial ``out``.
-    """
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise NotADirectoryError(f"--out: {out} exists and is not a folder")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
-    try:
-        for name, data in files.items():
-            write_bytes(tmp / name, data)
-        mask = os.umask(0)
-        os.umask(mask)
-        os.chmod(tmp, 0o777 & ~mask)
-        if out.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".old", dir=out.parent))
-            os.rename(out, old)
-            os.rename(tmp, out)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.rename(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return out

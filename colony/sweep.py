@@ -35,12 +35,14 @@ The output folder::
     DIR/sweep.json              what the sweep is (its digest, grid, seeds, base settings)
     DIR/sweep.toml              a copy of the sweep file as first run
     DIR/sweep.csv               one summary row per finished run, in grid order
-    DIR/runs/<run id>/          summary.csv (the row), summary.json, model.csv, trips.csv
+    DIR/runs/<run id>/          summary.csv (the row), summary.json, model.csv, trips.csv,
+                                manifest.json (colony's marker: each file's size and SHA-256)
 
 Every file and every run folder is written atomically (`colony.output`) by the process that
 gathers the results, as soon as a run ends; ``sweep.csv`` is rewritten as runs finish (at most
 about once a second) and at the end. Running the same command again resumes: runs whose folder
-is complete are skipped, runs that were in flight are redone, leftover hidden temporary files
+is complete (its manifest lists every run file, and each is there at the listed size) are
+skipped, runs that were in flight are redone, leftover hidden temporary files
 are removed. A different sweep (other grid, seeds or base settings; comments do not count) into
 the same folder is refused.
 
@@ -71,7 +73,8 @@ from collections.abc import Callable, Collection, Iterator
 from pathlib import Path
 from typing import Any
 
-from colony.output import csv_bytes, csv_value, json_safe, write_bytes, write_folder
+from colony.outdir import MANIFEST, check_replaceable, is_complete, write_folder
+from colony.output import csv_bytes, csv_value, json_safe, write_bytes
 from colony.scenario import Scenario, ScenarioError, parse_scenario
 
 __all__ = [
@@ -1062,7 +1065,7 @@ def _finished_row(out: Path, plan: SweepPlan, index: int) -> str | None:
     """The summary row of run `index` when its folder is complete and is this run's, else None."""
     folder = out / "runs" / plan.run_id(index)
     try:
-        if not all((folder / name).is_file() for name in RUN_FILES):
+        if not is_complete(folder, RUN_FILES):
             return None
         lines = (folder / "summary.csv").read_text(encoding="utf-8").split("\n")
         summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
@@ -1075,6 +1078,22 @@ def _finished_row(out: Path, plan: SweepPlan, index: int) -> str | None:
     if summary.get("sweep") != plan.digest or summary.get("run_id") != plan.run_id(index):
         return None
     return lines[1]
+
+
+def _unreplaceable(out: Path, plan: SweepPlan, todo: list[int]) -> list[str]:
+    """Problems with the run folders to redo: any holding what colony did not write."""
+    problems: list[str] = []
+    for i in todo:
+        folder = out / "runs" / plan.run_id(i)
+        if os.path.lexists(folder):
+            if folder.is_symlink() or not folder.is_dir():
+                problems.append(f"--out: {folder} is not a folder; move it away")
+            else:
+                names = {*RUN_FILES, MANIFEST}
+                problems += check_replaceable(
+                    folder, option="--out", legacy=names, proof=False, flag=""
+                )
+    return problems
 
 
 def _clean(out: Path) -> int:
@@ -1278,6 +1297,10 @@ def sweep_command(args: argparse.Namespace) -> int:
         for i in range(plan.n_runs):
             rows[i] = _finished_row(out, plan, i)
     todo = [i for i, r in enumerate(rows) if r is None]
+    if resuming:
+        problems = _unreplaceable(out, plan, todo)
+        if problems:
+            return _fail(problems)
 
     backend: _Backend | None = None
     status = EXIT_FAILED
@@ -1366,7 +1389,7 @@ def _sweep(plan: SweepPlan, out: Path, rows: list[str | None], backend: _Backend
                         file=sys.stderr,
                     )
                     return
-                write_folder(out / "runs" / plan.run_id(index), files)
+                write_folder(out / "runs" / plan.run_id(index), files, command="sweep run")
                 rows[index] = files["summary.csv"].decode().split("\n")[1]
                 bar.update()
                 # Rewriting sweep.csv costs its size: often for small sweeps, rarely for big.

@@ -104,7 +104,7 @@ def assert_complete(out: Path, n_runs: int) -> None:
     assert not [p for p in (out / "runs").iterdir() if p.name.startswith(".")]
     assert not [p for p in out.iterdir() if p.name.startswith(".")]
     for folder in folders:
-        assert sorted(p.name for p in folder.iterdir()) == sorted(RUN_FILES)
+        assert sorted(p.name for p in folder.iterdir()) == sorted([*RUN_FILES, "manifest.json"])
         summary = json.loads((folder / "summary.json").read_text())
         assert summary["run_id"] == folder.name
         rows = list(csv.reader(io.StringIO((folder / "summary.csv").read_text())))
@@ -285,6 +285,40 @@ def test_resume_skips_finished_runs_redoes_the_rest_and_cleans_up(
     status, stdout, _ = sweep(capsys, path, out)
     assert status == 0 and calls == [] and ran_now(stdout) == 0
     assert (out / "sweep.csv").read_bytes() == clean
+
+
+def test_resume_redoes_every_run_folder_that_is_not_complete(tmp_path, capsys, monkeypatch) -> None:
+    path = write_sweep(tmp_path)
+    out = tmp_path / "out"
+    assert sweep(capsys, path, out)[0] == 0
+    clean = (out / "sweep.csv").read_bytes()
+    runs = out / "runs"
+    model = runs / "r0002" / "model.csv"
+    model.write_bytes(model.read_bytes()[: model.stat().st_size // 2])  # cut short
+    (runs / "r0003" / "trips.csv").write_bytes(b"")  # emptied
+    (runs / "r0005" / "model.csv").unlink()  # missing
+    (runs / "r0007" / "manifest.json").unlink(missing_ok=True)  # no marker: nothing vouches
+    calls = []
+    real = colony.sweep.run_point
+
+    def counting(spec):
+        calls.append(spec["run_id"])
+        return real(spec)
+
+    monkeypatch.setattr(colony.sweep, "run_point", counting)
+    status, _, err = sweep(capsys, path, out)
+    assert status == 0, err
+    assert sorted(calls) == ["r0002", "r0003", "r0005", "r0007"]
+    assert_complete(out, 8)
+    assert (out / "sweep.csv").read_bytes() == clean
+    # A run folder to redo that holds a file colony did not write is refused, before any run.
+    (runs / "r0004" / "model.csv").unlink()
+    (runs / "r0004" / "notes.txt").write_text("mine")
+    calls.clear()
+    status, _, err = sweep(capsys, path, out)
+    assert status == 2 and calls == []
+    assert f"error: --out: {runs / 'r0004'} holds files colony did not write (notes.txt)" in err
+    assert (runs / "r0004" / "notes.txt").read_text() == "mine"
 
 
 @pytest.mark.slow

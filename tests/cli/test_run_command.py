@@ -12,10 +12,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import colony.output
-from colony.cli import main, write_folder
+import colony.outdir
+from colony.cli import main
 from colony.community.metrics import TRIP_COLUMNS
 from colony.community.model import make_terrain
+from colony.outdir import write_folder
 from colony.scenario import load_scenario
 from colony.terrain import Terrain
 from tests.community._worlds import bad_steps
@@ -23,6 +24,7 @@ from tests.community._worlds import bad_steps
 ROOT = Path(__file__).resolve().parents[2]
 FILES = [
     "final.png",
+    "manifest.json",
     "model.csv",
     "summary.json",
     "terrain.geojson",
@@ -100,7 +102,7 @@ def test_two_processes_write_the_same_bytes_and_the_files_keep_their_promises(
     a, b = outs
     assert sorted(p.name for p in a.iterdir()) == FILES
     for name in FILES:
-        if name != "summary.json":
+        if name not in ("summary.json", "manifest.json"):  # the manifest has summary's SHA-256
             assert (a / name).read_bytes() == (b / name).read_bytes(), name
     sa, sb = (json.loads((d / "summary.json").read_text()) for d in outs)
     assert isinstance(sa.pop("wall_time_s"), float)
@@ -164,7 +166,7 @@ def test_default_folder_is_results_name_and_a_rerun_replaces_it(tmp_path, small)
     assert res.returncode == 0, res.stderr
     out = tmp_path / "results" / "small"
     assert sorted(p.name for p in out.iterdir()) == FILES
-    (out / "stale.txt").write_text("old")
+    (out / "final.png").write_bytes(b"colony wrote this name, so it may replace it")
     res = run_colony(
         "run", str(small), "--strategy", "bug2", "--steps", "30", "--seed", "5", cwd=tmp_path
     )
@@ -177,15 +179,15 @@ def test_default_folder_is_results_name_and_a_rerun_replaces_it(tmp_path, small)
 
 def test_an_interrupted_write_leaves_no_partial_folder(tmp_path, monkeypatch):
     written = []
-    real = colony.output.write_bytes
+    real = colony.outdir.write_file_into
 
-    def failing(path, data):
+    def failing(folder, name, data):
         if len(written) == 2:
             raise KeyboardInterrupt
-        written.append(path)
-        return real(path, data)
+        written.append(name)
+        return real(folder, name, data)
 
-    monkeypatch.setattr(colony.output, "write_bytes", failing)
+    monkeypatch.setattr(colony.outdir, "write_file_into", failing)
     out = tmp_path / "runs" / "x"
     with pytest.raises(KeyboardInterrupt):
         write_folder(out, {name: b"data" for name in FILES})
@@ -197,7 +199,7 @@ def test_write_folder_replaces_an_old_folder_whole(tmp_path):
     out = tmp_path / "x"
     write_folder(out, {"a.txt": b"1", "b.txt": b"2"})
     write_folder(out, {"c.txt": b"3"})
-    assert sorted(p.name for p in out.iterdir()) == ["c.txt"]
+    assert sorted(p.name for p in out.iterdir()) == ["c.txt", "manifest.json"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["x"]
 
 
