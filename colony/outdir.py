@@ -367,6 +367,9 @@ def recover(out: Path) -> list[str]:
             if back is not None:
                 os.rename(back, out)
                 done.append(f"restored {out} from {back.name}")
+                for path, fd in held:
+                    if path == back:
+                        os.close(fd)
                 held = [(p, fd) for p, fd in held if p != back]
         for path, _ in held:
             shutil.rmtree(path, ignore_errors=True)
