@@ -44,6 +44,7 @@ from colony.output import fault_point, umask
 __all__ = [
     "LEGACY_RUN_FILES",
     "MANIFEST",
+    "check_can_make",
     "check_out_file",
     "check_out_folder",
     "check_replaceable",
@@ -288,10 +289,7 @@ def check_out_folder(out: Path, *, option: str = "--out", replace: bool = False)
         return [f"{option}: {shown!r} is the current folder or holds it; give a folder of its own"]
     if out.is_symlink():
         return [f"{option}: {out} is a symbolic link; give the folder itself"]
-    existing, problems = _walk_up(out, option)
-    if problems or existing is None:
-        return problems
-    problems = _probe(existing, out.name, option)
+    problems = check_can_make(out, option=option)
     if problems:
         return problems
     recover(out)
@@ -302,6 +300,15 @@ def check_out_folder(out: Path, *, option: str = "--out", replace: bool = False)
     return [] if replace else check_replaceable(out, option=option)
 
 
+def check_can_make(path: Path, *, option: str) -> list[str]:
+    """Problems with making `path` (a folder or a file) where it is: a file above it, or a place
+    this process cannot write (tried for real). An existing `path` itself is not judged."""
+    existing, problems = _walk_up(Path(path), option)
+    if problems or existing is None:
+        return problems
+    return _probe(existing, Path(path).name, option)
+
+
 def check_out_file(path: Path, *, option: str) -> list[str]:
     """Problems with `path` as a file to write (a drawing, a GeoJSON), found before the work."""
     path = Path(path)
@@ -309,10 +316,7 @@ def check_out_file(path: Path, *, option: str) -> list[str]:
         return [f"{option}: {str(path)!r} is a folder, not a file name"]
     if path.is_dir():
         return [f"{option}: {path} is a folder; give a file name (such as {path / 'out.png'})"]
-    existing, problems = _walk_up(path, option)
-    if problems or existing is None:
-        return problems
-    return _probe(existing, path.name, option)
+    return check_can_make(path, option=option)
 
 
 # ---------------------------------------------------------------------- leftovers

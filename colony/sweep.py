@@ -73,7 +73,7 @@ from collections.abc import Callable, Collection, Iterator
 from pathlib import Path
 from typing import Any
 
-from colony.outdir import MANIFEST, check_replaceable, is_complete, write_folder
+from colony.outdir import MANIFEST, check_can_make, check_replaceable, is_complete, write_folder
 from colony.output import csv_bytes, csv_value, json_safe, write_bytes
 from colony.scenario import Scenario, ScenarioError, parse_scenario
 
@@ -1288,6 +1288,9 @@ def sweep_command(args: argparse.Namespace) -> int:
     if problems or plan is None:
         return _fail(problems)
     out: Path = args.out
+    problems = check_can_make(out, option="--out")
+    if problems:
+        return _fail(problems)
     try:
         resuming = _inspect_out(out, plan)
     except _Refused as exc:

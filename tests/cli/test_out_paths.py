@@ -302,3 +302,39 @@ def test_terrain_whose_second_write_fails_keeps_both_old_files_and_says_so(
     assert f"nothing written: {png} and {geo} are as they were" in err
     assert (png.read_bytes(), geo.read_bytes()) == (b"old png", b"old geojson")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["small.toml", "t.geojson", "t.png"]
+
+
+def test_terrain_and_explore_files_in_a_run_folder_are_colonys(
+    tmp_path, capsys, small, monkeypatch
+):
+    monkeypatch.chdir(tmp_path)
+    # Into the default folder, new: it gets a manifest, so a run may replace it afterwards.
+    assert run(capsys, "terrain", str(small))[0] == 0
+    folder = tmp_path / "results" / "small"
+    assert sorted(p.name for p in folder.iterdir()) == [MANIFEST, "terrain.png"]
+    assert run(capsys, "run", str(small))[0] == 0
+    assert sorted(p.name for p in folder.iterdir()) == RUN_FILES
+    # Into a run's folder: noted in its manifest, so the next run may replace the folder.
+    assert run(capsys, "explore", str(small), "--goal", "150", "150", "--max-steps", "20")[0] == 0
+    assert (folder / "explore.png").exists()
+    status, _, err = run(capsys, "run", str(small), "--seed", "4")
+    assert status == 0, err
+    assert sorted(p.name for p in folder.iterdir()) == RUN_FILES
+    # Into a folder of the user's: the file is written, the folder gets no manifest.
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    assert run(capsys, "terrain", str(small), "--png", str(mine / "t.png"))[0] == 0
+    assert [p.name for p in mine.iterdir()] == ["t.png"]
+
+
+@pytest.mark.parametrize("where", ["/proc/colony-x", "f/sub"])
+def test_sweep_refuses_an_out_it_cannot_make_before_any_run(
+    tmp_path, capsys, monkeypatch, small, where
+):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "f").write_text("a file")
+    (tmp_path / "sw.toml").write_text('[sweep]\nscenario = "small.toml"\nseeds = 1\n')
+    monkeypatch.setattr("colony.sweep.run_point", lambda spec: pytest.fail("a run started"))
+    status, _, err = run(capsys, "sweep", "sw.toml", "--out", where)
+    assert status == 2 and err.startswith("error: --out: "), err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f", "small.toml", "sw.toml"]
