@@ -58,11 +58,12 @@ def _write_files(outputs: list[tuple[str, Path, bytes]], command: str) -> int:
     try:
         write_files([(path, data) for _, path, data in outputs], command=command)
     except OSError as exc:
-        option = next((o for o, p, _ in outputs if str(p) == exc.filename), outputs[0][0])
+        where = exc.filename or outputs[0][1]
+        option = next((o for o, p, _ in outputs if str(p) == str(where)), outputs[0][0])
         kept = " and ".join(str(p) for _, p, _ in outputs)
         were = "is as it was" if len(outputs) == 1 else "are as they were"
         print(
-            f"error: {option}: cannot write {exc.filename}: {exc.strerror}; nothing written: "
+            f"error: {option}: cannot write {where}: {exc.strerror}; nothing written: "
             f"{kept} {were}",
             file=sys.stderr,
         )

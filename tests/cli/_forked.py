@@ -13,7 +13,14 @@ import os
 import sys
 from pathlib import Path
 
-PRELOAD = ["tests.cli._forked", "colony.cli", "colony.sweep", "colony.outdir", "colony.viz.draw"]
+PRELOAD = [
+    "tests.cli._forked",
+    "colony.cli",
+    "colony.sweep",
+    "colony.outdir",
+    "colony.community.model",
+    "colony.viz.draw",
+]
 
 
 def context() -> multiprocessing.context.ForkServerContext:
