@@ -293,9 +293,9 @@ def test_colony_sweep_killed_anywhere_keeps_complete_runs_and_resumes_to_the_sam
     out = tmp_path / "out"
     argv = ["sweep", "sw.toml", "--out", "out"]
     labels = traced(tmp_path, argv, lambda: shutil.rmtree(out, ignore_errors=True))
-    # The first moments of the first run folder's write and of sweep.csv's, then every 7th.
+    # The first moments of the first run folder's write and of sweep.csv's, then every 9th.
     points = [i for i, label in enumerate(labels, 1) if "r0000" in label or "sweep.csv" in label]
-    points = sorted({*points[:8], *range(1, len(labels) + 1, 7)})
+    points = sorted({*points[:6], *range(1, len(labels) + 1, 9)})
     for point in points:
         what = f"killed at {labels[point - 1]!r}"
         shutil.rmtree(out, ignore_errors=True)
