@@ -50,8 +50,17 @@ The Strategy protocol
 =====================
 
 See `Strategy`. ``position``, ``distance_walked``, ``status`` and ``memory`` are read by the
-forager and the model; ``go_to``, ``explore`` and ``return_home`` set the current goal; ``step``
-moves one step; ``share_map`` unites another forager's map into this one at the nest.
+forager and the model; ``go_to``, ``go_by_known``, ``explore`` and ``return_home`` set the current
+goal; ``known_lengths`` ranks goals by the shortest known path (the forager's choice of a known
+patch); ``step`` moves one step; ``share_map`` unites another forager's map into this one at the
+nest.
+
+Going to known food (issue 16): ``go_by_known`` walks the shortest known path to the goal when
+one exists and returns its length, else goes as ``go_to`` does (through the unknown) and returns
+``inf``. The explorer and the random walker know paths through their memory (the link graph the
+way home uses); the omniscient walker knows the terrain (its path is the true one, so "known");
+Bug2 knows none. ``known_lengths`` is None for the strategies that keep no memory (omniscient,
+Bug2): the forager then ranks patches by straight-line distance, as before.
 """
 
 from __future__ import annotations
@@ -126,6 +135,19 @@ class Strategy(Protocol):
 
     def go_to(self, goal: Any) -> None:
         """Head for a point; `status` becomes ``MOVING`` (or ``REACHED``/``UNREACHABLE``)."""
+        ...
+
+    def go_by_known(self, goal: Any) -> float:
+        """Head for a point by the shortest known path, or as `go_to` where none is known.
+
+        Returns:
+            The known path's length (it is walked exactly), or ``inf`` (it went optimistically).
+        """
+        ...
+
+    def known_lengths(self, goals: list[Point]) -> list[float] | None:
+        """Length of the shortest known path from here to each goal (``inf`` where none is
+        known), or None when the strategy keeps no memory to know paths by."""
         ...
 
     def explore(self) -> None:
@@ -268,6 +290,15 @@ class OmniscientStrategy(_Walker):
         """Plan the true shortest path to ``goal``."""
         self._exploring = False
         self._plan(goal)
+
+    def go_by_known(self, goal: Any) -> float:
+        """As `go_to` (it knows the terrain); returns the true shortest path's length."""
+        self._exploring = False
+        return self._plan(goal)
+
+    def known_lengths(self, goals: list[Point]) -> list[float] | None:
+        """None: it keeps no memory (patches are ranked by straight-line distance)."""
+        return None
 
     def _plan(self, goal: Any) -> float:
         g = (float(goal[0]), float(goal[1]))
@@ -461,9 +492,46 @@ class RandomWalkStrategy(_Walker):
         """Go to ``goal`` by the shortest known path (explorer rule)."""
         self._head_for(goal)
 
+    def go_by_known(self, goal: Any) -> float:
+        """As `go_to` (which already takes the known path when there is one); its length."""
+        return self._head_for(goal)
+
+    def known_lengths(self, goals: list[Point]) -> list[float] | None:
+        """The Explorer's shortest known paths from here (the stand-in planner's without it)."""
+        explorer = self._planning_explorer()
+        out = []
+        for goal in goals:
+            g = (float(goal[0]), float(goal[1]))
+            if g == self._p:
+                out.append(0.0)
+            elif explorer is not None:
+                out.append(float(explorer.known_shortest_path(self._p, g)[0]))
+            else:
+                out.append(float(self._planner.route(self._trail, self._p, g)[0]))
+        return out
+
     def return_home(self, home: Any) -> float:
         """Home by the shortest known path; returns its length."""
         return self._head_for(home)
+
+    def _planning_explorer(self) -> Any:
+        """The Explorer on this memory, made or moved here (None when there is no Explorer)."""
+        explorer = explorer_class()
+        if explorer is None:
+            return None
+        if self._explorer is None:
+            self._explorer = explorer(
+                self.terrain,
+                self.position,
+                speed=self.speed,
+                view_radius=self.view_radius,
+                replan=self.replan,
+                memory=self.memory,
+            )
+        else:
+            _relocate(self._explorer, self._p)
+        self.memory.record_position(self._p)  # the walk's direction changes here
+        return self._explorer
 
     def _head_for(self, goal: Any) -> float:
         self._exploring = False
@@ -474,21 +542,9 @@ class RandomWalkStrategy(_Walker):
         if g == self._p:
             self.status = Status.REACHED
             return 0.0
-        explorer = explorer_class()
+        explorer = self._planning_explorer()
         if explorer is not None:
-            if self._explorer is None:
-                self._explorer = explorer(
-                    self.terrain,
-                    self.position,
-                    speed=self.speed,
-                    view_radius=self.view_radius,
-                    replan=self.replan,
-                    memory=self.memory,
-                )
-            else:
-                _relocate(self._explorer, self._p)
-            self.memory.record_position(self._p)  # the walk's direction changes here
-            self._delegate = self._explorer
+            self._delegate = explorer
             length = float(self._delegate.return_home(g))
             self.status = _status_of(self._delegate.status)
             return length
@@ -600,6 +656,15 @@ class Bug2Strategy(_Walker):
         self._following = False
         self._stuck = 0
         self.status = Status.REACHED if self._goal == self._p else Status.MOVING
+
+    def go_by_known(self, goal: Any) -> float:
+        """As `go_to`: Bug2 knows no path, so it always goes optimistically (``inf``)."""
+        self.go_to(goal)
+        return math.inf
+
+    def known_lengths(self, goals: list[Point]) -> list[float] | None:
+        """None: Bug2 keeps no memory."""
+        return None
 
     def return_home(self, home: Any) -> float:
         """Bug2 toward the nest; Bug2 keeps no map, so the known optimum is NaN."""
@@ -978,6 +1043,24 @@ class ExplorerStrategy:
         """Delegate."""
         self._roaming = False
         self._x.go_to(goal)
+
+    def go_by_known(self, goal: Any) -> float:
+        """The explorer's known path to ``goal`` when there is one, else its `go_to`.
+
+        The known path is walked as the way home is (`Explorer.return_home`: exactly the path,
+        no replanning; it lies in explored ground), so the walk equals the returned length.
+        """
+        self._roaming = False
+        length = float(self._x.return_home(goal))
+        if not math.isfinite(length):
+            self._x.go_to(goal)  # none known: optimistically, through the unknown (section 6)
+        return length
+
+    def known_lengths(self, goals: list[Point]) -> list[float] | None:
+        """The explorer's shortest known paths from here (`Explorer.known_shortest_path`)."""
+        x = self._x
+        here = self.xy
+        return [float(x.known_shortest_path(here, g)[0]) for g in goals]
 
     def explore(self) -> None:
         """Head for a random unexplored point; the explorer's frontier rule when none is left."""
