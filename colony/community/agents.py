@@ -4,8 +4,13 @@ A `Forager` holds a `Strategy` object (its navigator, with its own memory or pla
 patches it has seen with their last-seen quantity, what it carries, and its open trip. Each step:
 
 1. decide, if it is at the nest ready to leave (after a deposit, or at the start): go to the
-   nearest known patch whose last-seen quantity is above zero (Euclidean nearest, ties by id),
-   else explore;
+   known patch whose last-seen quantity is above zero that is nearest by the shortest known path
+   (`Strategy.known_lengths`: through the forager's memory, its link graph, as the way home;
+   patches with no known path come after those with one, by straight-line distance; ties by
+   straight-line distance, then id; a strategy that keeps no memory ranks them all by
+   straight-line distance), else explore. The patch is walked to by that known path when there is
+   one, optimistically through the unknown otherwise (`Strategy.go_by_known`); which of the two,
+   the trip records (``out_route``: ``known`` or ``optimistic``, for the last leg to the patch);
 2. move one step (`Strategy.step`);
 3. look: every patch within the view radius on a free sight line is (re)recorded with its
    quantity now;
@@ -114,7 +119,8 @@ class Forager(mesa.Agent):
         self.trips: list[Trip] = []
         self.state = ForagerState.DEPOSIT  # at the nest, ready to leave
         self._depart: tuple[int, float] | None = None
-        self._pickup: tuple[int, int, float, float, float, int] | None = None
+        self._pickup: tuple[int, int, float, float, float, int, str] | None = None
+        self._route_kind = "optimistic"  # how the leg to the target was set (`_choose_food`)
         self._trip_patch = -1
         self._true_return = math.nan
         # The `known` dict in which `_choose_food` last found nothing to go for (None: since
@@ -231,7 +237,11 @@ class Forager(mesa.Agent):
     # ------------------------------------------------------------------ decisions
 
     def _choose_food(self) -> int | None:
-        """Head for the nearest known non-empty patch; returns its id, or None."""
+        """Head for the known non-empty patch nearest by known path; returns its id, or None.
+
+        See the module docstring (step 1): ranked by the shortest known path, walked by it when
+        there is one.
+        """
         unreachable = self.unreachable
         wanted = [i for i, s in self.known.items() if s.quantity > 0 and i not in unreachable]
         if not wanted:  # the usual case while exploring: nothing to sort, nothing to try
@@ -239,12 +249,20 @@ class Forager(mesa.Agent):
             return None
         food = self.model.food
         p = self._xy  # the navigator's position (it has not moved since `_xy` was taken)
-        options = sorted((math.dist(food[i].position, p), i) for i in wanted)
-        for _, i in options:
-            self.navigator.go_to(food[i].position)
+        where = [food[i].position for i in wanted]
+        known = self.navigator.known_lengths(where)
+        if known is None:
+            known = [math.inf] * len(wanted)
+        # inf sorts after every known length: patches with no known path by straight distance.
+        options = sorted(
+            (k, math.dist(q, p), i) for k, q, i in zip(known, where, wanted, strict=True)
+        )
+        for _, _, i in options:
+            length = self.navigator.go_by_known(food[i].position)
             if self.navigator.status is Status.UNREACHABLE:
                 self.unreachable.add(i)
                 continue
+            self._route_kind = "known" if math.isfinite(length) else "optimistic"
             self.target = i
             self.state = ForagerState.GO_TO_FOOD
             if self.navigator.status is Status.REACHED:
@@ -284,7 +302,15 @@ class Forager(mesa.Agent):
         depart_step = self._depart[0] if self._depart else self.model.steps
         known = float(self.navigator.return_home(self.nest))
         true = self.model.true_return(pos)
-        self._pickup = (depart_step, self.model.steps, out, self.distance_walked, known, got)
+        self._pickup = (
+            depart_step,
+            self.model.steps,
+            out,
+            self.distance_walked,
+            known,
+            got,
+            self._route_kind,
+        )
         self._true_return = true
         self.state = ForagerState.CARRY_HOME
         self._trip_patch = self.target
@@ -302,7 +328,7 @@ class Forager(mesa.Agent):
             self.state = ForagerState.IDLE
             return
         assert self._pickup is not None
-        depart_step, pickup_step, out, at_pickup, known, got = self._pickup
+        depart_step, pickup_step, out, at_pickup, known, got, route = self._pickup
         self.food_delivered += self.carrying
         self.model.food_delivered += self.carrying
         trip = Trip(
@@ -316,6 +342,7 @@ class Forager(mesa.Agent):
             known_optimal_return=known,
             true_optimal_return=self._true_return,
             food=int(got),
+            out_route=route,
         )
         self.trips.append(trip)
         self.model.trips.append(trip)

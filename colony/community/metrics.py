@@ -5,7 +5,9 @@
 from pickup to the nest; the *known optimum* is what the forager's strategy reported as the
 shortest return through what it knew at pickup (NaN for a strategy that keeps no map: Bug2),
 the *true optimum* the length of `Terrain.shortest_path` from the pickup point to the nest (the
-model reads it from the nest's distance field, `colony.terrain.shortest.DistanceField`).
+model reads it from the nest's distance field, `colony.terrain.shortest.DistanceField`). Its
+*out route* says how the last leg to the patch went: ``known`` (by the shortest known path,
+walked as planned) or ``optimistic`` (through the unknown: no path to the patch was known).
 
 **Coverage.** Fraction of the terrain's free area inside the union of the explored areas of all
 foragers. A forager's explored area is its memory's capsules (closed ones and the open one) when its
@@ -90,6 +92,10 @@ class Trip:
         known_optimal_return: The strategy's known-optimal return length at pickup.
         true_optimal_return: The true shortest path from the pickup point to the nest.
         food: Units brought home.
+        out_route: How the last leg to the patch was walked: ``"known"``, by the shortest known
+            path (the strategy's memory; for ``omniscient`` the true path), exactly as planned;
+            ``"optimistic"``, through the unknown, where no path to the patch was known (always
+            so for Bug2, which keeps no map).
     """
 
     agent_id: int
@@ -102,6 +108,7 @@ class Trip:
     known_optimal_return: float
     true_optimal_return: float
     food: int
+    out_route: str
 
     @property
     def return_ratio(self) -> float:

@@ -284,4 +284,5 @@ def test_trip_columns_are_the_documented_ones():
         "known_optimal_return",
         "true_optimal_return",
         "food",
+        "out_route",
     )
