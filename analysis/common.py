@@ -96,13 +96,17 @@ class AnalysisColony(ColonyModel):
     """`ColonyModel` with what a sweep of hundreds of runs needs from `mesa.batch_run`.
 
     - **Model-level reporters only.** With agent reporters, batch_run repeats every collected row
-      once per forager (16 times the data at 16 foragers); the model's own reporters are kept and
+      once per forager (16 times the data at 16 foragers; `ColonyModel`'s own rows are right, its
+      agent columns are named apart from the model's); the model's own reporters are kept and
       three are added: ``steps`` (the model's step count), ``first_find`` (the first step at which
       any forager saw a food patch; NaN until then) and ``trip_records`` (the run's completed
       trips so far, as tuples in `colony.community.metrics.TRIP_COLUMNS` order).
     - **No collection at step 0.** batch_run reads the row of index ``model.steps - 1`` as the
-      last one, which is the final state only when the first row is collected after step 1. So
-      row ``i`` is the state after step ``i + 1``; use the ``steps`` column as the time axis.
+      last one, which is the final state only when the first row is collected after step 1 (a
+      run that ends by itself, all food home, would lose its last row otherwise). So row ``i``
+      is the state after step ``i + 1``; use the ``steps`` column as the time axis, and give
+      the model the sweep's step limit (``max_steps``, as `batch_parameters` does) as well as
+      batch_run, which steps once past its own ``max_steps``.
 
     Every keyword is `ColonyModel`'s; the behaviour of the colony is not changed.
     """

@@ -19,6 +19,7 @@ import pandas as pd
 import pytest
 
 from analysis import common, runner
+from colony.community.agents import ForagerState
 from colony.community.model import ColonyModel
 from colony.terrain import TerrainParams
 
@@ -152,6 +153,10 @@ def test_batch_run_of_the_analysis_colony_ends_on_the_final_state():
     assert len(trips) == len(plain.trips)
     assert list(trips.return_length) == [t.return_length for t in plain.trips]
     assert (trips.return_ratio == 1.0).all()  # omniscient: the true shortest path home
+    # The state counts follow the run (they once stayed at their step-0 values here).
+    for state in ForagerState:
+        assert final[f"foragers_{state.value}"] == plain.count_state(state), state
+    assert final.foragers_explore < 10
     # No per-forager rows: one row per collected step, the first after step 1.
     assert list(curves.steps) == [*range(1, 60, 7), 60]
 

@@ -19,7 +19,8 @@ One step: food regrows; every forager steps, in a random order; the foragers at 
 changes; trajectories are recorded; coverage is updated every ``coverage_every`` steps
 and at the end; the `DataCollector` collects. The run stops (``running = False``) when all food is
 delivered (nothing left on the patches or carried, and no regrowth), when every forager is idle,
-or at ``max_steps``.
+or at ``max_steps`` if one is given (by default none: the caller's loop, or `mesa.batch_run`'s
+``max_steps``, is the limit; ``colony run`` gives the scenario's ``run.steps``).
 """
 
 from __future__ import annotations
@@ -216,9 +217,15 @@ class ColonyModel(mesa.Model):
         nest: The nest, or None for a free point near the centre with clearance.
         nest_radius: Foragers within this distance of the nest are *at the nest* for sharing
             (default: the view radius; 0: only those standing on it).
-        max_steps: Step limit of the run.
+        max_steps: Step limit of the run, or None (the default) for none of the model's own:
+            the caller's loop, or `mesa.batch_run`'s ``max_steps``, is the limit.
+            `from_scenario` sets it to the scenario's ``run.steps`` (``colony run``).
         coverage_every: Steps between coverage updates (also at the end).
-        seed: Seed of ``self.rng`` (Mesa).
+        seed: Seed of ``self.rng`` (Mesa); give ``seed`` or ``rng``, not both.
+        rng: As on `mesa.Model`: a seed or a `numpy.random.Generator` (or anything
+            `numpy.random.default_rng` takes) for ``self.rng``. An integer ``rng`` is exactly
+            ``seed`` (the same generator, the same terrain seed); for any other ``rng`` the
+            terrain seed defaults to 0, as without a seed.
     """
 
     def __init__(
@@ -241,11 +248,14 @@ class ColonyModel(mesa.Model):
         terrain_seed: int | None = None,
         nest: Any = None,
         nest_radius: float | None = None,
-        max_steps: int = 1000,
+        max_steps: int | None = None,
         coverage_every: int = 10,
         seed: int | None = None,
+        rng: Any = None,
     ) -> None:
-        super().__init__(seed=seed)
+        super().__init__(seed=seed, rng=rng)
+        if seed is None and isinstance(rng, int | np.integer) and not isinstance(rng, bool):
+            seed = int(rng)  # mesa 3.3: rng=N and seed=N make the same generator
         _check_args(
             foragers,
             speed,
@@ -267,7 +277,7 @@ class ColonyModel(mesa.Model):
         self.sharing = sharing
         self.capacity = int(capacity)
         self.replan = replan
-        self.max_steps = int(max_steps)
+        self.max_steps = None if max_steps is None else int(max_steps)
         self.coverage_every = int(coverage_every)
         self.nest_radius = self.view_radius if nest_radius is None else float(nest_radius)
         self._nest_group: tuple[int, ...] = ()
@@ -302,7 +312,6 @@ class ColonyModel(mesa.Model):
                 replan=replan,
             )
             self.foragers.append(Forager(self, nav, self.nest, self.capacity))
-        self._state_counts: dict[ForagerState, int] = {}
         self._paths: dict[tuple[tuple[float, float], tuple[float, float]], float] = {}
         self._nest_field: DistanceField | None = None
         self.coverage_tracker = CoverageTracker(self.terrain)
@@ -325,16 +334,16 @@ class ColonyModel(mesa.Model):
                 "distance_walked": lambda m: m.distance_walked,
                 "food_per_distance": lambda m: m.food_per_distance,
                 "food_per_forager_step": lambda m: m.food_per_forager_step,
-                **{
-                    f"foragers_{s.value}": (lambda m, s=s: m._state_counts[s]) for s in ForagerState
-                },
+                **{f"foragers_{s.value}": (lambda m, s=s: m.count_state(s)) for s in ForagerState},
             },
             agent_reporters={
                 "x": "x",
                 "y": "y",
                 "state": "state_name",
-                "distance_walked": "distance_walked",
-                "food_delivered": "food_delivered",
+                # Not the model reporters' names: batch_run merges a row's model and agent
+                # values into one dict, where an agent's would overwrite the colony's total.
+                "forager_distance_walked": "distance_walked",
+                "forager_food_delivered": "food_delivered",
             },
         )
         self._collect()
@@ -380,7 +389,8 @@ class ColonyModel(mesa.Model):
                     self._ratio_sum += ratio
                     self._ratio_n += 1
             self._trips_seen = len(self.trips)
-        done = self.steps >= self.max_steps or self.all_delivered or self.all_idle
+        limit = self.max_steps is not None and self.steps >= self.max_steps
+        done = limit or self.all_delivered or self.all_idle
         if done or self.steps - self._cov_step >= self.coverage_every:
             self._update_coverage()
         self._collect()
@@ -498,8 +508,7 @@ class ColonyModel(mesa.Model):
     def _records(self) -> tuple[list[Any], list[tuple[Any, ...]]]:
         """This step's values of the model reporters, in order, and the agent records.
 
-        What the reporters of the `datacollector` give, computed in one pass over the foragers
-        (``_state_counts`` is kept for the state reporters).
+        What the reporters of the `datacollector` give, computed in one pass over the foragers.
         """
         step = self.steps
         counts = dict.fromkeys(_STATE_VALUES, 0)
@@ -514,7 +523,6 @@ class ColonyModel(mesa.Model):
             walked.append(distance)
             carried += f.carrying
             agents.append((step, f.unique_id, x, y, state, distance, f.food_delivered))
-        self._state_counts = {s: counts[v] for s, v in zip(_STATES, _STATE_VALUES, strict=True)}
         distance = float(sum(walked))  # the order of `distance_walked`: the same float
         delivered = self.food_delivered
         row = [
@@ -607,7 +615,7 @@ def _check_args(
     need(int(quantity) >= 1, f"food_quantity: >= 1 ({quantity!r})")
     need(placement in PLACEMENTS, f"food_placement: one of {list(PLACEMENTS)} ({placement!r})")
     need(regrowth >= 0, f"regrowth: >= 0 ({regrowth!r})")
-    need(int(max_steps) >= 1, f"max_steps: >= 1 ({max_steps!r})")
+    need(max_steps is None or int(max_steps) >= 1, f"max_steps: >= 1 or None ({max_steps!r})")
     need(int(coverage_every) >= 1, f"coverage_every: >= 1 ({coverage_every!r})")
     if problems:
         raise ValueError("; ".join(problems))

@@ -102,8 +102,8 @@ def agent_reporters() -> dict[str, str]:
         "x": "x",
         "y": "y",
         "state": "state_name",
-        "distance_walked": "distance_walked",
-        "food_delivered": "food_delivered",
+        "forager_distance_walked": "distance_walked",
+        "forager_food_delivered": "food_delivered",
     }
 
 

@@ -79,7 +79,13 @@ def test_every_parameter_has_a_default_and_the_model_follows_mesa():
     frame = model.datacollector.get_model_vars_dataframe()
     assert len(frame) == 4  # the start and every step
     agents = model.datacollector.get_agent_vars_dataframe()
-    assert set(agents.columns) == {"x", "y", "state", "distance_walked", "food_delivered"}
+    assert set(agents.columns) == {
+        "x",
+        "y",
+        "state",
+        "forager_distance_walked",
+        "forager_food_delivered",
+    }
     assert len(agents) == 4 * 10
 
 
