@@ -14,6 +14,11 @@ activation order of every step (``rng.permutation``). Mesa's ``self.random`` is 
 (``AgentSet.shuffle_do`` would use it). The terrain is generated from ``terrain_seed`` (default:
 ``seed``), as ``colony terrain`` does, and cached per (parameters, seed) in this process.
 
+The defaults are a colony that shows foraging within the first 200 steps, whatever the seed
+(a Mesa user's first batch run): ten explorers of the quickstart scenario's speed (4) and view
+radius (40) on `DEFAULT_TERRAIN`, a 600 x 600 terrain of the default obstacle density (22
+circles, as 60 on the default 1000 x 1000), with five patches of 20 units.
+
 One step: food regrows; every forager steps, in a random order; the foragers at the nest (within
 ``nest_radius`` of it, default the view radius) share (`share_at_nest`) whenever that group
 changes; trajectories are recorded; coverage is updated every ``coverage_every`` steps
@@ -47,6 +52,7 @@ from colony.terrain import Terrain, TerrainParams, generate_terrain
 from colony.terrain.shortest import DistanceField, distance_field
 
 __all__ = [
+    "DEFAULT_TERRAIN",
     "ColonyDataCollector",
     "ColonyModel",
     "ColonySetupError",
@@ -58,6 +64,9 @@ __all__ = [
 SHARING = ("none", "patches", "maps")
 PLACEMENTS = ("random", "clustered")
 REPLANS = ("eager", "lazy")
+
+DEFAULT_TERRAIN = TerrainParams(width=600.0, height=600.0, circles=22)
+"""The terrain of ``ColonyModel()``: `TerrainParams`' defaults on a smaller square."""
 
 _TERRAINS: OrderedDict[tuple[TerrainParams, int], Terrain] = OrderedDict()
 _TERRAIN_CACHE = 8
@@ -212,7 +221,7 @@ class ColonyModel(mesa.Model):
             ``max(2 view_radius, 10 % of the shorter side)``).
         regrowth: Units per step each patch regrows (up to its initial quantity).
         terrain: A `Terrain`, `TerrainParams`, a scenario (its ``terrain`` table and run seed),
-            or None for the default parameters.
+            or None for `DEFAULT_TERRAIN`.
         terrain_seed: Seed of the generated terrain (default: ``seed``, else 0).
         nest: The nest, or None for a free point near the centre with clearance.
         nest_radius: Foragers within this distance of the nest are *at the nest* for sharing
@@ -232,8 +241,8 @@ class ColonyModel(mesa.Model):
         self,
         *,
         foragers: int = 10,
-        speed: float = 2.0,
-        view_radius: float = 30.0,
+        speed: float = 4.0,
+        view_radius: float = 40.0,
         strategy: str = "explorer",
         sharing: str = "none",
         capacity: int = 1,
@@ -363,7 +372,7 @@ class ColonyModel(mesa.Model):
         if isinstance(terrain, str | os.PathLike):  # a terrain.geojson, e.g. of an earlier run
             return Terrain.from_geojson(Path(terrain).read_text(encoding="utf-8"))
         if terrain is None or isinstance(terrain, TerrainParams):
-            return make_terrain(terrain, int(tseed))
+            return make_terrain(DEFAULT_TERRAIN if terrain is None else terrain, int(tseed))
         if hasattr(terrain, "terrain") and hasattr(terrain, "run"):  # a Scenario
             s = terrain_seed if terrain_seed is not None else terrain.run.seed
             return make_terrain(terrain.terrain, int(s))

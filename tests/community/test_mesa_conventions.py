@@ -132,3 +132,14 @@ def test_rng_works_as_on_mesa_model_with_the_reproducibility_of_seed():
     assert not np.array_equal(a[0], other[0])
     with pytest.raises(ValueError, match="rng"):
         ColonyModel(**world, seed=1, rng=1)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 1, 2, 3, 4])
+def test_the_defaults_deliver_food_within_200_steps(seed):
+    """A first batch_run with every default shows foraging, not 200 empty steps."""
+    model = ColonyModel(seed=seed)
+    while model.running and model.steps < 200:
+        model.step()
+    assert model.food_delivered > 0
+    assert len(model.trips) > 0

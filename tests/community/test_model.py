@@ -70,7 +70,7 @@ def test_randomness_comes_only_from_the_seed():
 
 def test_every_parameter_has_a_default_and_the_model_follows_mesa():
     model = ColonyModel(strategy="omniscient", max_steps=3, seed=1)
-    assert model.n_foragers == 10 and model.speed == 2.0 and model.view_radius == 30.0
+    assert model.n_foragers == 10 and model.speed == 4.0 and model.view_radius == 40.0
     assert len(model.agents) == 10
     assert all(isinstance(a, Forager) for a in model.agents)
     assert isinstance(model.rng, np.random.Generator)
