@@ -81,19 +81,61 @@ def _cmd_terrain(args: argparse.Namespace) -> int:
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
+    from colony.sweep import check_sweep, is_sweep_file
+
     status = 0
     for path in args.scenarios:
-        try:
-            problems = check_scenario(load_scenario(path))
-        except ScenarioError as exc:
-            problems = exc.problems
+        what = ""
+        if is_sweep_file(path):
+            runs, problems = check_sweep(path)
+            what = f" (sweep of {runs} runs)"
+        else:
+            try:
+                problems = check_scenario(load_scenario(path))
+            except ScenarioError as exc:
+                problems = exc.problems
         if problems:
             print(f"{path}: invalid", file=sys.stderr)
             _fail(problems)
             status = EXIT_BAD_INPUT
         else:
-            print(f"{path}: ok")
+            print(f"{path}: ok{what}")
     return status
+
+
+def _with_settings(scenario: Scenario, settings: Sequence[str]) -> Scenario:
+    """`scenario` with ``--set KEY=VALUE`` overrides (dotted names, as a sweep grid's keys).
+
+    A value is read as a TOML value (``3``, ``2.5``, ``"maps"``, ``[[1.0, 2.0]]``); one that
+    is not TOML is taken as a string, so ``colony.strategy=random`` works unquoted.
+
+    Raises:
+        ScenarioError: naming the field (``--set colony.foragerz: unknown field``, or the
+            scenario's own message for a bad value).
+    """
+    import tomllib
+
+    from colony.scenario import parse_scenario
+    from colony.sweep import set_field
+
+    data = scenario.model_dump(mode="json")
+    problems = []
+    for text in settings:
+        key, eq, raw = text.partition("=")
+        key = key.strip()
+        if not eq or not key:
+            problems.append(f"--set {text}: give KEY=VALUE, e.g. colony.foragers=50")
+            continue
+        try:
+            value = tomllib.loads(f"v = {raw.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = raw.strip()
+        problem = set_field(data, key, value)
+        if problem is not None:
+            problems.append(f"--set {problem}")
+    if problems:
+        raise ScenarioError(problems)
+    return parse_scenario(data, name=scenario.name)
 
 
 # ---------------------------------------------------------------------- colony run
@@ -181,6 +223,8 @@ def run_outputs(model: ColonyModel, scenario: Scenario, wall_time: float) -> dic
 
 def _cmd_run(args: argparse.Namespace) -> int:
     scenario = _load(args.scenario, args.seed)
+    if args.set:
+        scenario = _with_settings(scenario, args.set)
     if args.steps is not None:
         if not 1 <= args.steps <= 10_000_000:
             raise ScenarioError([f"--steps: must be between 1 and 10000000 (got {args.steps})"])
@@ -340,7 +384,15 @@ def _cmd_explore(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``colony`` command."""
+    import colony
+
     parser = _Parser(prog="colony", description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--version",
+        action="version",
+        version=f"colony {colony.__version__}",
+        help="print the version and exit",
+    )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("terrain", help="generate a scenario's terrain and draw it")
@@ -369,6 +421,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=None, help="override [run] seed")
     p.add_argument(
         "--strategy", choices=get_args(StrategyName), default=None, help="override the strategy"
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override any scenario field by its dotted name, as a sweep grid does "
+        "(e.g. --set colony.foragers=50 --set food.patches=3); repeatable; a value is TOML "
+        "(a bare word is a string)",
     )
     p.add_argument(
         "--gif",
@@ -415,27 +476,43 @@ def build_parser() -> argparse.ArgumentParser:
         "explored area and both ways, and prints the lengths.",
     )
     p.add_argument("scenario", help="scenario TOML file")
-    p.add_argument("--goal", nargs=2, type=float, required=True, metavar=("X", "Y"))
+    p.add_argument(
+        "--goal", nargs=2, type=float, required=True, metavar=("X", "Y"), help="the goal point"
+    )
     p.add_argument(
         "--start",
         nargs=2,
         type=float,
         default=None,
         metavar=("X", "Y"),
-        help="default: the free point nearest to the terrain's centre",
+        help="the start point (default: the free point nearest to the terrain's centre)",
     )
     p.add_argument("--seed", type=int, default=None, help="override [run] seed")
     p.add_argument("--speed", type=float, default=2.0, help="step length (default 2)")
     p.add_argument("--view-radius", type=float, default=30.0, help="view radius (default 30)")
-    p.add_argument("--replan", choices=("eager", "lazy"), default="eager")
+    p.add_argument(
+        "--replan",
+        choices=("eager", "lazy"),
+        default="eager",
+        help="when the explorer replans its path (default eager)",
+    )
     p.add_argument("--max-steps", type=int, default=1_000_000, help="safety cap on steps per way")
     p.add_argument(
-        "--png", type=Path, default=None, help="default results/<scenario name>/explore.png"
+        "--png",
+        type=Path,
+        default=None,
+        help="write the drawing here (default results/<scenario name>/explore.png)",
     )
     p.set_defaults(func=_cmd_explore)
 
-    p = sub.add_parser("validate", help="check scenario files without running them")
-    p.add_argument("scenarios", nargs="+", help="scenario TOML files")
+    p = sub.add_parser(
+        "validate",
+        help="check scenario and sweep files without running them",
+        description="Check scenario files, and sweep files (a [sweep] table) with every run "
+        "they make, as colony run and colony sweep would before running; one line per problem, "
+        "naming the field; exit status 2 if any file is invalid.",
+    )
+    p.add_argument("scenarios", nargs="+", help="scenario or sweep TOML files")
     p.set_defaults(func=_cmd_validate)
     return parser
 

@@ -81,8 +81,11 @@ __all__ = [
     "SweepPlan",
     "add_arguments",
     "check_points",
+    "check_sweep",
+    "is_sweep_file",
     "load_sweep",
     "run_point",
+    "set_field",
     "sweep_command",
 ]
 
@@ -360,6 +363,23 @@ def _kind(parts: list[str]) -> str | None:
     return None
 
 
+def set_field(data: dict[str, Any], key: str, value: Any) -> str | None:
+    """Set the scenario field named by the dotted `key` in plain scenario data, as a grid point
+    does; the problem (naming `key`) when it names no field, or a table, or the problem is None.
+
+    The value is not checked here: validate the data afterwards (`parse_scenario`), which names
+    the field of a bad value.
+    """
+    parts = key.split(".")
+    kind = _kind(parts) if all(parts) else None
+    if kind is None:
+        return f"{key}: unknown field"
+    if kind == "table":
+        return f"{key}: a table of settings; set one of them, as {key}.NAME=VALUE"
+    _set_path(data, parts, value)
+    return None
+
+
 def _grid(table: Any, problems: list[str]) -> list[tuple[str, list[Any]]]:
     """The grid's ``(dotted key, values)`` in file order, checking each key and list."""
     if not isinstance(table, dict):
@@ -612,6 +632,28 @@ def load_sweep(path: str | Path) -> SweepPlan:
     }
     digest = hashlib.sha256(json.dumps(identity, sort_keys=True).encode()).hexdigest()
     return dataclasses.replace(plan, digest=digest)
+
+
+def is_sweep_file(path: str | Path) -> bool:
+    """Whether `path` is a readable TOML file with a ``[sweep]`` table (else: treat it as a
+    scenario, whose loading reports any problem of reading it)."""
+    try:
+        return isinstance(tomllib.loads(Path(path).read_text("utf-8")).get("sweep"), dict)
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return False
+
+
+def check_sweep(path: str | Path) -> tuple[int, list[str]]:
+    """``(runs, problems)``: every check ``colony sweep`` makes of a sweep file before any run
+    starts (the file, every grid point, and `check_scenario` of every run, in this process).
+
+    Problems are worded as ``colony sweep`` words them, each naming its field.
+    """
+    try:
+        plan = load_sweep(path)
+    except ScenarioError as exc:
+        return 0, exc.problems
+    return plan.n_runs, _check_runs(plan, list(range(plan.n_runs)), _Backend, math.inf)
 
 
 # ---------------------------------------------------------------------- what a worker runs
