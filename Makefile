@@ -6,17 +6,25 @@ STAMP  := $(VENV)/.installed-dev
 
 .PHONY: demo test lint format bench analysis docs clean
 
+# Every step says what it does before it starts (no silent wait on a fresh clone): pip shows
+# its progress, and `colony warm-up` compiles the numba kernels here, where setup is expected,
+# rather than in the first run's first step.
 $(BIN)/python:
+	@echo "creating $(VENV), a Python virtual environment, and upgrading its pip ..."
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
 $(VENV)/.installed: $(BIN)/python pyproject.toml
-	$(BIN)/pip install --quiet -e .
+	@echo "installing colony and its dependencies into $(VENV) (pip) ..."
+	$(BIN)/pip install --progress-bar on -e .
+	$(BIN)/colony warm-up
 	touch $@
 
 # The tests also smoke-test the bench, whose speed reference (pyvisgraph) is the bench extra.
 $(STAMP): $(BIN)/python pyproject.toml
-	$(BIN)/pip install --quiet -e '.[dev,bench]'
+	@echo "installing colony with its dev and bench extras into $(VENV) (pip) ..."
+	$(BIN)/pip install --progress-bar on -e '.[dev,bench]'
+	$(BIN)/colony warm-up
 	touch $@ $(VENV)/.installed
 
 # The browser test drives Debian's Chromium (never a downloaded browser build).

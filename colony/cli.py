@@ -259,9 +259,25 @@ def _cmd_run(args: argparse.Namespace) -> int:
         from colony.viz.animate import GifRecorder
 
         recorder = GifRecorder(model, stride=args.gif_stride, max_frames=args.gif_frames)
+    from colony.warmup import notice_if_slow
+
     start = time.perf_counter()
+    # The first step is where numba compiles when `colony warm-up` has not run: said if slow,
+    # and kept out of the progress bar's rate (which would estimate hours from it).
+    with notice_if_slow(
+        f"{scenario.name}: first step; compiling numba kernels, once "
+        "(`colony warm-up` does this ahead) ..."
+    ):
+        model.step()
+    if recorder is not None:
+        recorder.capture(model)
     with tqdm(
-        total=scenario.run.steps, file=sys.stderr, unit="step", desc=scenario.name, leave=False
+        total=scenario.run.steps,
+        initial=model.steps,
+        file=sys.stderr,
+        unit="step",
+        desc=scenario.name,
+        leave=False,
     ) as bar:
         while model.running:
             model.step()
@@ -504,6 +520,16 @@ def build_parser() -> argparse.ArgumentParser:
         help="write the drawing here (default results/<scenario name>/explore.png)",
     )
     p.set_defaults(func=_cmd_explore)
+
+    from colony import warmup as _warmup
+
+    p = sub.add_parser(
+        "warm-up",
+        help="compile the numba kernels a run needs, once (make demo's install step runs it)",
+        description=_warmup.__doc__.splitlines()[0] if _warmup.__doc__ else None,
+    )
+    _warmup.add_arguments(p)
+    p.set_defaults(func=_warmup.warm_up_command)
 
     p = sub.add_parser(
         "validate",

@@ -228,7 +228,8 @@ class ColonyModel(mesa.Model):
             (default: the view radius; 0: only those standing on it).
         max_steps: Step limit of the run, or None (the default) for none of the model's own:
             the caller's loop, or `mesa.batch_run`'s ``max_steps``, is the limit.
-            `from_scenario` sets it to the scenario's ``run.steps`` (``colony run``).
+            `from_scenario` sets it to the scenario's ``run.steps`` (``colony run``). Give one
+            for Mesa's ``run_model()``, which otherwise steps until the colony is done.
         coverage_every: Steps between coverage updates (also at the end).
         seed: Seed of ``self.rng`` (Mesa); give ``seed`` or ``rng``, not both.
         rng: As on `mesa.Model`: a seed or a `numpy.random.Generator` (or anything
