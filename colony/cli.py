@@ -16,7 +16,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING, get_args
 
 from colony.output import csv_bytes, json_safe, write_folder
-from colony.scenario import Scenario, ScenarioError, StrategyName, check_scenario, load_scenario
+from colony.scenario import (
+    Scenario,
+    ScenarioError,
+    StrategyName,
+    check_scenario,
+    load_scenario,
+    override,
+)
 
 if TYPE_CHECKING:
     from colony.community.model import ColonyModel
@@ -43,11 +50,7 @@ def _fail(problems: list[str]) -> int:
 def _load(path: str, seed: int | None) -> Scenario:
     scenario = load_scenario(path)
     if seed is not None:
-        if seed < 0:
-            raise ScenarioError([f"--seed: must be >= 0 (got {seed})"])
-        scenario = scenario.model_copy(
-            update={"run": scenario.run.model_copy(update={"seed": seed})}
-        )
+        scenario = override(scenario, "run.seed", seed, option="--seed")
     return scenario
 
 

@@ -21,7 +21,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator
 
-from colony.terrain.params import TerrainParams
+from colony.terrain.params import Count, Finite, TerrainParams
 
 __all__ = [
     "ColonySettings",
@@ -31,6 +31,7 @@ __all__ = [
     "ScenarioError",
     "check_scenario",
     "load_scenario",
+    "override",
     "parse_scenario",
 ]
 
@@ -38,6 +39,9 @@ StrategyName = Literal["explorer", "random", "bug2", "omniscient"]
 SharingMode = Literal["none", "patches", "maps"]
 ReplanMode = Literal["eager", "lazy"]
 PlacementMode = Literal["random", "clustered"]
+
+#: Largest run seed (numpy takes any non-negative int; the bound keeps it a signed 64-bit int).
+MAX_SEED = 2**63 - 1
 
 
 class ScenarioError(ValueError):
@@ -62,8 +66,8 @@ class RunSettings(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    seed: int = Field(0, ge=0, le=2**63 - 1)
-    steps: int = Field(1000, ge=1, le=10_000_000)
+    seed: Count = Field(0, ge=0, le=MAX_SEED)
+    steps: Count = Field(1000, ge=1, le=10_000_000)
 
 
 class ColonySettings(BaseModel):
@@ -83,15 +87,15 @@ class ColonySettings(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    foragers: int = Field(10, ge=1, le=100_000)
-    speed: float = Field(2.0, gt=0, le=1e6)
-    view_radius: float = Field(30.0, gt=0, le=1e7)
+    foragers: Count = Field(10, ge=1, le=100_000)
+    speed: Finite = Field(2.0, gt=0, le=1e6)
+    view_radius: Finite = Field(30.0, gt=0, le=1e7)
     strategy: StrategyName = "explorer"
     sharing: SharingMode = "none"
-    capacity: int = Field(1, ge=1, le=1_000_000)
+    capacity: Count = Field(1, ge=1, le=1_000_000)
     replan: ReplanMode = "eager"
-    nest: tuple[float, float] | None = None
-    nest_radius: float | None = Field(None, ge=0.0, le=1e7)
+    nest: tuple[Finite, Finite] | None = None
+    nest_radius: Finite | None = Field(None, ge=0.0, le=1e7)
 
     @field_validator("view_radius")
     @classmethod
@@ -117,12 +121,12 @@ class FoodSettings(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    patches: int = Field(5, ge=0, le=10_000)
-    quantity: int = Field(20, ge=1, le=1_000_000_000)
+    patches: Count = Field(5, ge=0, le=10_000)
+    quantity: Count = Field(20, ge=1, le=1_000_000_000)
     placement: PlacementMode = "random"
-    regrowth: float = Field(0.0, ge=0.0, le=1e6)
-    positions: list[tuple[float, float]] | None = Field(None, max_length=10_000)
-    min_distance: float | None = Field(None, ge=0.0, le=1e7)
+    regrowth: Finite = Field(0.0, ge=0.0, le=1e6)
+    positions: list[tuple[Finite, Finite]] | None = Field(None, max_length=10_000)
+    min_distance: Finite | None = Field(None, ge=0.0, le=1e7)
 
 
 class Scenario(BaseModel):
@@ -185,6 +189,33 @@ def parse_scenario(data: dict[str, Any], *, name: str = "scenario") -> Scenario:
     if problems:
         raise ScenarioError(problems)
     return scenario
+
+
+def override(scenario: Scenario, field: str, value: Any, *, option: str | None = None) -> Scenario:
+    """The scenario with one field set, validated as a file is (ranges, types, cross checks).
+
+    Args:
+        scenario: A validated scenario.
+        field: The field's dotted name, ``table.key`` (``run.seed``).
+        value: Its new value.
+        option: The command-line option that gave the value (``--seed``); problems with the
+            field are then reported under that name.
+
+    Raises:
+        ScenarioError: with one message per problem.
+    """
+    table, key = field.split(".")
+    data = scenario.model_dump(exclude_unset=True)
+    data[table] = {**data.get(table, {}), key: value}
+    try:
+        return parse_scenario(data, name=scenario.name)
+    except ScenarioError as exc:
+        if option is None:
+            raise
+        problems = [
+            option + p[len(field) :] if p.startswith(field + ":") else p for p in exc.problems
+        ]
+        raise ScenarioError(problems) from None
 
 
 def _cross_checks(scenario: Scenario) -> list[str]:

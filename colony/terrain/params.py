@@ -2,9 +2,27 @@
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
+from typing import Annotated
 
-__all__ = ["TerrainParams"]
+from pydantic import (
+    AllowInfNan,
+    BaseModel,
+    ConfigDict,
+    Field,
+    Strict,
+    ValidationInfo,
+    field_validator,
+)
+
+__all__ = ["Count", "Finite", "TerrainParams"]
+
+#: A number where a float is meant: an int or a float, never a bool or a string, never inf or NaN.
+Finite = Annotated[float, Strict(), AllowInfNan(False)]
+#: A whole number: an int, never a bool (``foragers = true`` is not 1) or a float.
+Count = Annotated[int, Strict()]
+
+#: Upper bound of every length: the largest terrain side.
+MAX_LENGTH = 1e7
 
 
 class TerrainParams(BaseModel):
@@ -38,21 +56,21 @@ class TerrainParams(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    width: float = Field(1000.0, gt=0, le=1e7)
-    height: float = Field(1000.0, gt=0, le=1e7)
-    circles: int = Field(60, ge=0, le=100_000)
-    min_diameter: float = Field(40.0, gt=0)
-    max_diameter: float = Field(120.0, gt=0)
-    link_probability: float = Field(0.5, ge=0.0, le=1.0)
-    min_gap: float = Field(20.0, ge=0.0)
-    penetration: float = Field(15.0, ge=0.0)
-    chain_gap: float = Field(5.0, ge=0.0)
-    max_chain_length: int = Field(8, ge=1)
-    placement_tries: int = Field(30, ge=1, le=100_000)
-    max_failures: int = Field(200, ge=0, le=1_000_000)
-    points_per_diameter: float = Field(0.3, gt=0, le=100.0)
-    min_point_distance: float = Field(8.0, ge=0.0)
-    hull_k: int = Field(5, ge=3, le=1000)
+    width: Finite = Field(1000.0, gt=0, le=MAX_LENGTH)
+    height: Finite = Field(1000.0, gt=0, le=MAX_LENGTH)
+    circles: Count = Field(60, ge=0, le=100_000)
+    min_diameter: Finite = Field(40.0, gt=0, le=MAX_LENGTH)
+    max_diameter: Finite = Field(120.0, gt=0, le=MAX_LENGTH)
+    link_probability: Finite = Field(0.5, ge=0.0, le=1.0)
+    min_gap: Finite = Field(20.0, ge=0.0, le=MAX_LENGTH)
+    penetration: Finite = Field(15.0, ge=0.0, le=MAX_LENGTH)
+    chain_gap: Finite = Field(5.0, ge=0.0, le=MAX_LENGTH)
+    max_chain_length: Count = Field(8, ge=1, le=100_000)
+    placement_tries: Count = Field(30, ge=1, le=100_000)
+    max_failures: Count = Field(200, ge=0, le=1_000_000)
+    points_per_diameter: Finite = Field(0.3, gt=0, le=100.0)
+    min_point_distance: Finite = Field(8.0, ge=0.0, le=MAX_LENGTH)
+    hull_k: Count = Field(5, ge=3, le=1000)
 
     @field_validator("max_diameter")
     @classmethod

@@ -75,7 +75,7 @@ def test_wrong_type_is_rejected() -> None:
         TerrainParams(circles="abc")
     (error,) = info.value.errors()
     assert error["loc"] == ("circles",)
-    assert error["type"] == "int_parsing"
+    assert error["type"] == "int_type"  # strict: a string is never read as a number
 
 
 def test_params_are_frozen() -> None:
