@@ -83,8 +83,7 @@ def _refused(table: str, name: str, value: object, expect_prefix: str | None = N
 
 def _wrap(field, value: object) -> object:
     """The value as the field takes it: a pair for a point, a list of pairs for positions."""
-    kinds, pair = _number_kinds(field.annotation)
-    if not pair:
+    if not _number_kinds(field.annotation)[1]:
         return value
     origin_list = "list[" in str(field.annotation)
     return [[value, 1.0]] if origin_list else [value, 1.0]
