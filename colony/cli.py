@@ -56,19 +56,31 @@ def _load(path: str, seed: int | None) -> Scenario:
 
 def _cmd_terrain(args: argparse.Namespace) -> int:
     from colony.output import write_bytes
-    from colony.terrain import generate_terrain
+    from colony.terrain import Terrain, TerrainError, generate_terrain
     from colony.viz.draw import figure_bytes, terrain_figure
 
-    scenario = _load(args.scenario, args.seed)
+    if args.source is not None:  # a terrain file, checked and drawn
+        for given, option in ((args.seed, "--seed"), (args.construction or None, "--construction")):
+            if given is not None:
+                raise ScenarioError([f"{option}: only for a generated terrain, not with --from"])
+        try:
+            terrain = Terrain.from_geojson_file(args.source)
+        except TerrainError as exc:
+            problem = str(exc).removeprefix("geojson: ")
+            raise ScenarioError([f"--from: {args.source}: {problem}"]) from None
+        name, label = args.source.stem, args.source.name
+    else:
+        scenario = _load(args.scenario, args.seed)
+        terrain = generate_terrain(scenario.terrain, scenario.run.seed)
+        name, label = scenario.name, f"{scenario.name}, seed {scenario.run.seed}"
     png = args.png
     geojson = args.geojson
     if png is None and geojson is None:
-        png = Path("results") / scenario.name / "terrain.png"
-    terrain = generate_terrain(scenario.terrain, scenario.run.seed)
+        png = Path("results") / name / "terrain.png"
     # Render everything in memory first, so that a failure writes nothing.
     outputs: list[tuple[Path, bytes]] = []
     if png is not None:
-        title = f"{scenario.name}, seed {scenario.run.seed}: {terrain.n_obstacles} obstacles"
+        title = f"{label}: {terrain.n_obstacles} obstacles"
         fig = terrain_figure(terrain, construction=args.construction, title=title)
         outputs.append((Path(png), figure_bytes(fig)))
     if geojson is not None:
@@ -347,7 +359,16 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("terrain", help="generate a scenario's terrain and draw it")
-    p.add_argument("scenario", help="scenario TOML file")
+    what = p.add_mutually_exclusive_group(required=True)
+    what.add_argument("scenario", nargs="?", default=None, help="scenario TOML file")
+    what.add_argument(
+        "--from",
+        dest="source",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="check and draw a terrain GeoJSON file instead of generating one",
+    )
     p.add_argument("--seed", type=int, default=None, help="override [run] seed")
     p.add_argument("--png", type=Path, default=None, help="write the drawing here")
     p.add_argument("--geojson", type=Path, default=None, help="write the obstacles here")

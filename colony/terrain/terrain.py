@@ -13,8 +13,11 @@ uniform grid, the visibility tables) are built lazily, once, and cached on the t
 from __future__ import annotations
 
 import json
+import os
+import re
 from dataclasses import dataclass, field
 from functools import cached_property
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -23,15 +26,13 @@ from shapely.geometry import Polygon
 from shapely.geometry.polygon import orient
 
 from colony.terrain import collision as _collision
+from colony.terrain import geojson
+from colony.terrain.errors import TerrainError
 
 if TYPE_CHECKING:
     from colony.terrain.construction import Construction
 
 __all__ = ["Terrain", "TerrainError"]
-
-
-class TerrainError(ValueError):
-    """A terrain that cannot be built as asked (bad polygons, bad GeoJSON)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -235,28 +236,42 @@ class Terrain:
         return json.dumps(self.to_geojson_dict(extra_features), indent=1) + "\n"
 
     @classmethod
-    def from_geojson(cls, text: str | dict) -> Terrain:
-        """Read a terrain written by `to_geojson` (round-trips exactly).
+    def from_geojson(cls, text: str | bytes | dict) -> Terrain:
+        """Read a terrain from GeoJSON, such as `to_geojson` writes (round-trips exactly).
+
+        The rules (what an obstacle is, MultiPolygons, holes, ids, order) are those of
+        `colony.terrain.geojson`.
 
         Raises:
-            TerrainError: when the text is not such a FeatureCollection.
+            TerrainError: one line ``geojson: <where>: <problem>`` naming the feature, for every
+                malformed input.
+        """
+        data = geojson.load(text)
+        width, height = geojson.read_size(data)
+        sources = geojson.read_obstacles(data)
+        try:
+            return cls.from_polygons([s.ring for s in sources], width, height)
+        except TerrainError as exc:
+            # from_polygons counts obstacles; the reader of a file wants its features.
+            message = re.sub(
+                r"obstacles\[(\d+)\]", lambda m: sources[int(m.group(1))].name, str(exc)
+            )
+            raise TerrainError(f"geojson: {message}") from None
+
+    @classmethod
+    def from_geojson_file(cls, path: str | os.PathLike) -> Terrain:
+        """`from_geojson` of a file.
+
+        Raises:
+            TerrainError: ``geojson: ...`` for a file that cannot be read or a malformed terrain.
         """
         try:
-            data = json.loads(text) if isinstance(text, str) else text
-            size = data["colony"]
-            width, height = float(size["width"]), float(size["height"])
-            features = data["features"]
-        except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
-            raise TerrainError(f"geojson: not a colony terrain ({exc})") from None
-        obstacles = [
-            f
-            for f in features
-            if f.get("properties", {}).get("kind", "obstacle") == "obstacle"
-            and f.get("geometry", {}).get("type") == "Polygon"
-        ]
-        obstacles.sort(key=lambda f: f["properties"].get("id", 0))
-        polygons = [Polygon(f["geometry"]["coordinates"][0]) for f in obstacles]
-        return cls.from_polygons(polygons, width, height)
+            raw = Path(path).read_bytes()
+        except FileNotFoundError:
+            raise TerrainError("geojson: file not found") from None
+        except OSError as exc:
+            raise TerrainError(f"geojson: cannot read it ({exc.strerror})") from None
+        return cls.from_geojson(raw)
 
     # ------------------------------------------------------------------ shared tables
 
