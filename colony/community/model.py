@@ -41,6 +41,7 @@ from colony.community.metrics import (
     food_per_distance,
     food_per_forager_step,
 )
+from colony.community.nest import find_nest
 from colony.community.strategies import STRATEGIES, make_strategy
 from colony.terrain import Terrain, TerrainParams, generate_terrain
 from colony.terrain.shortest import DistanceField, distance_field
@@ -108,34 +109,6 @@ def make_terrain(params: TerrainParams | None, seed: int) -> Terrain:
     else:
         _TERRAINS.move_to_end(key)
     return terrain
-
-
-def find_nest(terrain: Terrain, clearance: float) -> tuple[float, float] | None:
-    """The free point nearest the centre whose disc of radius ``clearance`` meets no edge.
-
-    Candidates lie on a square lattice of spacing ``clearance / 2`` centred on the terrain's
-    centre, taken by distance from it (ties in lattice order). Halves the clearance (down to
-    1/64 of it) when no candidate has it. Deterministic.
-    """
-    cx, cy = terrain.width / 2, terrain.height / 2
-    c = float(clearance)
-    for _ in range(7):
-        step = c / 2
-        nx = int(terrain.width / 2 // step)
-        ny = int(terrain.height / 2 // step)
-        ii, jj = np.meshgrid(np.arange(-nx, nx + 1), np.arange(-ny, ny + 1), indexing="ij")
-        ii, jj = ii.ravel(), jj.ravel()
-        order = np.lexsort((jj, ii, ii * ii + jj * jj))
-        for k in order.tolist():
-            p = (cx + float(ii[k]) * step, cy + float(jj[k]) * step)
-            if not (c <= p[0] <= terrain.width - c and c <= p[1] <= terrain.height - c):
-                continue
-            if terrain.contains(p):
-                continue
-            if terrain.edges_in_circle(p, c).size == 0:
-                return p
-        c /= 2
-    return None
 
 
 def setup_world(
