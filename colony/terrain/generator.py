@@ -77,6 +77,7 @@ from colony.terrain.terrain import Terrain
 __all__ = ["generate_terrain"]
 
 _STANDALONE = -1
+_GAP_TABLE = 1 << 18  # most candidate-circle gaps computed at once in `first_acceptable`
 
 
 def generate_terrain(
@@ -271,12 +272,22 @@ def first_acceptable(
         & (candidates[:, 1] >= 0.0)
         & (candidates[:, 1] <= height)
     )
-    if circles.shape[0]:
-        delta = candidates[:, None, :] - circles[None, :, :2]
+    m = circles.shape[0]
+    if not m:
+        hits = np.flatnonzero(inside)
+        return int(hits[0]) if hits.size else -1
+    # Candidates in order, a block at a time, so that the (block, m) gap table stays small
+    # however many tries and circles there are; the first acceptable one is the same.
+    block = max(1, _GAP_TABLE // m)
+    for start in range(0, candidates.shape[0], block):
+        part = slice(start, start + block)
+        delta = candidates[part, None, :] - circles[None, :, :2]
         gap = np.sqrt((delta**2).sum(axis=2)) - radius - circles[None, :, 2]
-        inside &= (gap >= required[None, :]).all(axis=1)
-    hits = np.flatnonzero(inside)
-    return int(hits[0]) if hits.size else -1
+        ok = inside[part] & (gap >= required[None, :]).all(axis=1)
+        hits = np.flatnonzero(ok)
+        if hits.size:
+            return start + int(hits[0])
+    return -1
 
 
 # ---------------------------------------------------------------------------------- phase 2
