@@ -21,6 +21,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator
 
+from colony.limits import estimate_problems
 from colony.terrain.params import Count, Finite, TerrainParams
 
 __all__ = [
@@ -42,6 +43,9 @@ PlacementMode = Literal["random", "clustered"]
 
 #: Largest run seed (numpy takes any non-negative int; the bound keeps it a signed 64-bit int).
 MAX_SEED = 2**63 - 1
+#: Most foragers: 20,000 build in about 2 minutes and step in about 6 s (measured 5 ms and
+#: 0.3 ms per forager); 100,000 took 8 GB and never reached step 5.
+MAX_FORAGERS = 20_000
 
 
 class ScenarioError(ValueError):
@@ -87,7 +91,7 @@ class ColonySettings(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    foragers: Count = Field(10, ge=1, le=100_000)
+    foragers: Count = Field(10, ge=1, le=MAX_FORAGERS)
     speed: Finite = Field(2.0, gt=0, le=1e6)
     view_radius: Finite = Field(30.0, gt=0, le=1e7)
     strategy: StrategyName = "explorer"
@@ -185,7 +189,7 @@ def parse_scenario(data: dict[str, Any], *, name: str = "scenario") -> Scenario:
         scenario = Scenario.model_validate({"name": name, **data})
     except ValidationError as exc:
         raise ScenarioError(_messages(exc)) from None
-    problems = _cross_checks(scenario)
+    problems = _cross_checks(scenario) or estimate_problems(scenario)
     if problems:
         raise ScenarioError(problems)
     return scenario

@@ -14,7 +14,7 @@ from pydantic import (
     field_validator,
 )
 
-__all__ = ["Count", "Finite", "TerrainParams"]
+__all__ = ["MAX_CIRCLES", "MAX_LENGTH", "Count", "Finite", "TerrainParams"]
 
 #: A number where a float is meant: an int or a float, never a bool or a string, never inf or NaN.
 Finite = Annotated[float, Strict(), AllowInfNan(False)]
@@ -23,6 +23,9 @@ Count = Annotated[int, Strict()]
 
 #: Upper bound of every length: the largest terrain side.
 MAX_LENGTH = 1e7
+#: Most circles: placing them costs about circles^2 x tries gap tests (1,000 circles: 6 s on this
+#: machine, under load), so 5,000 take minutes; 100,000 never finished.
+MAX_CIRCLES = 5000
 
 
 class TerrainParams(BaseModel):
@@ -58,7 +61,7 @@ class TerrainParams(BaseModel):
 
     width: Finite = Field(1000.0, gt=0, le=MAX_LENGTH)
     height: Finite = Field(1000.0, gt=0, le=MAX_LENGTH)
-    circles: Count = Field(60, ge=0, le=100_000)
+    circles: Count = Field(60, ge=0, le=MAX_CIRCLES)
     min_diameter: Finite = Field(40.0, gt=0, le=MAX_LENGTH)
     max_diameter: Finite = Field(120.0, gt=0, le=MAX_LENGTH)
     link_probability: Finite = Field(0.5, ge=0.0, le=1.0)
