@@ -341,14 +341,21 @@ class FoodSupply:
                     cells.setdefault((float(cx), float(cy)), []).append(i)
         return {key: tuple(ids) for key, ids in cells.items()}
 
-    def features(self) -> list[dict[str, Any]]:
-        """GeoJSON Point features of the patches (kind ``"food"``) with their counts."""
+    def features(self, first_id: int = 0) -> list[dict[str, Any]]:
+        """GeoJSON Point features of the patches (kind ``"food"``) with their counts.
+
+        Args:
+            first_id: Feature id of the first patch; the others follow. The ``id`` is the
+                feature's, unique in its collection (GIS tools take it for the feature id);
+                ``patch_id`` is the patch's, as in trips.csv.
+        """
         return [
             {
                 "type": "Feature",
                 "properties": {
                     "kind": "food",
-                    "id": p.id,
+                    "id": first_id + k,
+                    "patch_id": p.id,
                     "initial": p.initial,
                     "remaining": p.quantity,
                     "taken": p.taken,
@@ -357,5 +364,5 @@ class FoodSupply:
                 },
                 "geometry": {"type": "Point", "coordinates": list(p.position)},
             }
-            for p in self.patches
+            for k, p in enumerate(self.patches)
         ]

@@ -515,13 +515,18 @@ class ColonyModel(mesa.Model):
         return self._track.copy()
 
     def geojson_features(self) -> list[dict[str, Any]]:
-        """GeoJSON features of the nest and the patches, for `Terrain.to_geojson`."""
+        """GeoJSON features of the nest and the patches, for `Terrain.to_geojson`.
+
+        Their ids follow the obstacles' (``0 .. m - 1``): the nest is ``m``, the patches
+        ``m + 1 ...``, so that every feature of terrain.geojson has its own id.
+        """
+        m = self.terrain.n_obstacles
         nest = {
             "type": "Feature",
-            "properties": {"kind": "nest"},
+            "properties": {"kind": "nest", "id": m},
             "geometry": {"type": "Point", "coordinates": list(self.nest)},
         }
-        return [nest, *self.food.features()]
+        return [nest, *self.food.features(first_id=m + 1)]
 
 
 def scenario_kwargs(scenario: Any) -> dict[str, Any]:

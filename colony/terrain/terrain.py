@@ -211,7 +211,8 @@ class Terrain:
 
         Obstacles are Polygon features with properties ``{"kind": "obstacle", "id": i}``. The
         terrain size is a foreign member ``"colony": {"width": w, "height": h}``. Other features
-        (a nest, food patches) may be appended; `from_geojson` ignores them.
+        (a nest, food patches) may be appended, numbered on from ``m`` so that every feature
+        has its own ``id``; `from_geojson` skips them.
         """
         features: list[dict[str, Any]] = []
         for i in range(self.n_obstacles):

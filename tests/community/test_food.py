@@ -120,6 +120,7 @@ def test_supply_features_carry_the_counts():
     assert feature["properties"] == {
         "kind": "food",
         "id": 0,
+        "patch_id": 0,
         "initial": 4,
         "remaining": 1,
         "taken": 3,
