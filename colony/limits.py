@@ -33,8 +33,9 @@ MEMORY_BUDGET = 12e9
 TIME_BUDGET = 24 * 3600.0
 #: A forager's memory and strategy when the run starts (measured 36-63 KB at 1,000-4,000).
 BYTES_PER_FORAGER = 64e3
-#: What a run keeps per forager and step (its position, then its trajectories.csv row).
-BYTES_PER_FORAGER_STEP = 250.0
+#: What a run keeps per forager and step: its position and collected values during the run
+#: (measured 476 bytes), then its trajectories.csv row as the files are rendered (283 more).
+BYTES_PER_FORAGER_STEP = 800.0
 #: One forager step of the explorer strategy (measured 0.27-0.30 ms at 1,000-4,000 foragers).
 SECONDS_PER_FORAGER_STEP = 0.4e-3
 #: Most points the generator may try (each circle makes OBT x diameter tries).
