@@ -11,7 +11,7 @@ from shapely.geometry import Polygon
 from colony.terrain import generator
 from colony.terrain.generator import choose_target, generate_terrain, hull_obstacles, union_find
 from colony.terrain.hull import convex_hull
-from colony.terrain.params import TerrainParams
+from colony.terrain.params import MAX_CIRCLES, TerrainParams
 from colony.terrain.terrain import Terrain
 
 SEEDS = range(20)
@@ -411,7 +411,7 @@ def test_points_outside_the_bounds_are_never_kept() -> None:
 
 
 def test_stops_by_failures_when_the_terrain_is_full() -> None:
-    params = TerrainParams(width=300.0, height=300.0, circles=10_000, max_failures=7)
+    params = TerrainParams(width=300.0, height=300.0, circles=MAX_CIRCLES, max_failures=7)
     for terrain in _terrains(params, range(3)):
         c = terrain.construction
         assert c.failures == params.max_failures + 1
@@ -419,7 +419,7 @@ def test_stops_by_failures_when_the_terrain_is_full() -> None:
 
 
 def test_zero_failures_allowed_stops_at_the_first() -> None:
-    params = TerrainParams(width=300.0, height=300.0, circles=10_000, max_failures=0)
+    params = TerrainParams(width=300.0, height=300.0, circles=MAX_CIRCLES, max_failures=0)
     assert generate_terrain(params, 0).construction.failures == 1
 
 
