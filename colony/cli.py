@@ -56,7 +56,7 @@ def _load(path: str, seed: int | None) -> Scenario:
 
 def _cmd_terrain(args: argparse.Namespace) -> int:
     from colony.output import write_bytes
-    from colony.terrain import Terrain, TerrainError, generate_terrain
+    from colony.terrain import Terrain, TerrainError
     from colony.viz.draw import figure_bytes, terrain_figure
 
     if args.source is not None:  # a terrain file, checked and drawn
@@ -70,9 +70,13 @@ def _cmd_terrain(args: argparse.Namespace) -> int:
             raise ScenarioError([f"--from: {args.source}: {problem}"]) from None
         name, label = args.source.stem, args.source.name
     else:
+        from colony.community.model import make_terrain
+
         scenario = _load(args.scenario, args.seed)
-        terrain = generate_terrain(scenario.terrain, scenario.run.seed)
+        terrain = make_terrain(scenario.terrain, scenario.run.seed)
         name, label = scenario.name, f"{scenario.name}, seed {scenario.run.seed}"
+        if args.construction and terrain.construction is None:
+            raise ScenarioError(["--construction: the scenario's terrain is a file, not generated"])
     png = args.png
     geojson = args.geojson
     if png is None and geojson is None:
@@ -257,9 +261,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 def _cmd_explore(args: argparse.Namespace) -> int:
     """One explorer from the start to the goal and back home, drawn as the paper's figure 17."""
+    from colony.community.model import make_terrain
     from colony.explorer import Explorer, ExplorerStatus
     from colony.output import write_bytes
-    from colony.terrain import generate_terrain
     from colony.viz.draw import explorer_figure, figure_bytes
 
     scenario = _load(args.scenario, args.seed)
@@ -272,7 +276,7 @@ def _cmd_explore(args: argparse.Namespace) -> int:
         problems.append(f"--max-steps: must be at least 1 (got {args.max_steps})")
     if problems:
         return _fail(problems)
-    terrain = generate_terrain(scenario.terrain, scenario.run.seed)
+    terrain = make_terrain(scenario.terrain, scenario.run.seed)
 
     def free_near_centre() -> tuple[float, float]:
         """The free point nearest to the terrain's centre on a fine lattice (default start)."""

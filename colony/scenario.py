@@ -173,12 +173,15 @@ def _messages(exc: ValidationError) -> list[str]:
     return problems
 
 
-def parse_scenario(data: dict[str, Any], *, name: str = "scenario") -> Scenario:
+def parse_scenario(
+    data: dict[str, Any], *, name: str = "scenario", base: str | Path | None = None
+) -> Scenario:
     """Validate an already-parsed scenario mapping.
 
     Args:
         data: The TOML tables as a dict.
         name: Default name when the mapping has no ``name`` key.
+        base: The folder a relative ``terrain.file`` is relative to (the scenario file's).
 
     Raises:
         ScenarioError: with one message per problem.
@@ -186,9 +189,12 @@ def parse_scenario(data: dict[str, Any], *, name: str = "scenario") -> Scenario:
     if not data:
         raise ScenarioError(["scenario: the file is empty; it needs at least a [run] table"])
     try:
-        scenario = Scenario.model_validate({"name": name, **data})
+        scenario = Scenario.model_validate({"name": name, **_resolve_file(data, base)})
     except ValidationError as exc:
         raise ScenarioError(_messages(exc)) from None
+    scenario, problems = _with_terrain_file(scenario)
+    if problems:
+        raise ScenarioError(problems)
     problems = _cross_checks(scenario) or estimate_problems(scenario)
     if problems:
         raise ScenarioError(problems)
@@ -220,6 +226,44 @@ def override(scenario: Scenario, field: str, value: Any, *, option: str | None =
             option + p[len(field) :] if p.startswith(field + ":") else p for p in exc.problems
         ]
         raise ScenarioError(problems) from None
+
+
+def _resolve_file(data: dict[str, Any], base: str | Path | None) -> dict[str, Any]:
+    """The mapping with a relative ``terrain.file`` made absolute against ``base``."""
+    table = data.get("terrain")
+    if base is None or not isinstance(table, dict):
+        return data
+    file = table.get("file")
+    if not isinstance(file, str) or not file:
+        return data
+    return {**data, "terrain": {**table, "file": str((Path(base) / file).resolve())}}
+
+
+def _with_terrain_file(scenario: Scenario) -> tuple[Scenario, list[str]]:
+    """A scenario whose terrain is a file: the file checked, its size taken (issue 17.10)."""
+    params = scenario.terrain
+    if params.file is None:
+        return scenario, []
+    from colony.terrain import Terrain, TerrainError
+
+    try:
+        terrain = Terrain.from_geojson_file(params.file)
+    except TerrainError as exc:
+        return scenario, [f"terrain.file: {params.file}: {str(exc).removeprefix('geojson: ')}"]
+    given = params.model_fields_set - {"file", "width", "height"}
+    problems = [
+        f"terrain.{key}: not used with terrain.file (the terrain comes from the file)"
+        for key in TerrainParams.model_fields
+        if key in given
+    ]
+    for key, value in (("width", terrain.width), ("height", terrain.height)):
+        if key in params.model_fields_set and getattr(params, key) != value:
+            problems.append(
+                f"terrain.{key}: the file's terrain has {key} {value:g} (got "
+                f"{getattr(params, key):g}); leave it out"
+            )
+    params = params.model_copy(update={"width": terrain.width, "height": terrain.height})
+    return scenario.model_copy(update={"terrain": params}), problems
 
 
 def _cross_checks(scenario: Scenario) -> list[str]:
@@ -314,4 +358,4 @@ def load_scenario(path: str | Path) -> Scenario:
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError([f"scenario: TOML syntax error in {path}: {exc}"]) from None
     stem = "".join(c if c.isalnum() or c in "_.-" else "_" for c in path.stem) or "scenario"
-    return parse_scenario(data, name=stem)
+    return parse_scenario(data, name=stem, base=path.parent)

@@ -271,7 +271,7 @@ def _point_settings(plan: SweepPlan, point: int) -> dict[str, Any]:
             _set_path(data, key.split("."), vals[j])
         if isinstance(data.setdefault("run", {}), dict):
             data["run"]["seed"] = plan.seeds[0]
-        scenario = parse_scenario(data, name=plan.name)
+        scenario = parse_scenario(data, name=plan.name, base=plan.scenario_path.parent)
         text = json.dumps(scenario.model_dump(mode="json"))
         cache[point] = text
         while len(cache) > 16:

@@ -102,7 +102,10 @@ def make_terrain(params: TerrainParams | None, seed: int) -> Terrain:
     key = (params, int(seed))
     terrain = _TERRAINS.get(key)
     if terrain is None:
-        terrain = generate_terrain(params, int(seed))
+        if params.file is not None:  # a scenario's own terrain file (issue 17.10)
+            terrain = Terrain.from_geojson_file(params.file)
+        else:
+            terrain = generate_terrain(params, int(seed))
         _TERRAINS[key] = terrain
         while len(_TERRAINS) > _TERRAIN_CACHE:
             _TERRAINS.popitem(last=False)

@@ -70,6 +70,7 @@ from scipy.spatial import cKDTree
 from shapely.geometry import Polygon
 
 from colony.terrain.construction import Construction
+from colony.terrain.errors import TerrainError
 from colony.terrain.hull import HullError, concave_hull
 from colony.terrain.params import TerrainParams
 from colony.terrain.terrain import Terrain
@@ -94,6 +95,10 @@ def generate_terrain(
         A `Terrain` whose ``construction`` records the circles, chains, points and hull groups.
     """
     params = params if params is not None else TerrainParams()
+    if params.file is not None:
+        raise TerrainError(
+            "terrain.file: a terrain file is read, not generated (Terrain.from_geojson_file)"
+        )
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     circles, chain, parent, failures = place_circles(params, rng)
     points, point_circle = draw_points(

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Any
 
 from pydantic import (
     AllowInfNan,
@@ -12,6 +12,7 @@ from pydantic import (
     Strict,
     ValidationInfo,
     field_validator,
+    model_serializer,
 )
 
 __all__ = ["MAX_CIRCLES", "MAX_LENGTH", "Count", "Finite", "TerrainParams"]
@@ -35,6 +36,9 @@ class TerrainParams(BaseModel):
     The defaults give a medium terrain of a few dozen obstacles on 1000 x 1000.
 
     Attributes:
+        file: A terrain GeoJSON file to use instead of generating one (see
+            `colony.terrain.geojson`); then no generator parameter may be given, and width and
+            height are the file's. In a scenario file it is relative to the scenario.
         width: Terrain width.
         height: Terrain height.
         circles: Target number of circles; generation stops when it is reached.
@@ -59,6 +63,7 @@ class TerrainParams(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
+    file: str | None = Field(None, min_length=1, max_length=4096)
     width: Finite = Field(1000.0, gt=0, le=MAX_LENGTH)
     height: Finite = Field(1000.0, gt=0, le=MAX_LENGTH)
     circles: Count = Field(60, ge=0, le=MAX_CIRCLES)
@@ -82,9 +87,17 @@ class TerrainParams(BaseModel):
         if low is not None and value < low:
             raise ValueError(f"must be at least min_diameter ({low}), got {value}")
         side = min(info.data.get("width", value), info.data.get("height", value))
-        if value > side:
+        if value > side and info.data.get("file") is None:  # a file's terrain is not generated
             raise ValueError(f"must fit in the terrain (at most {side}), got {value}")
         return value
+
+    @model_serializer(mode="wrap")
+    def _no_absent_file(self, handler: Any) -> dict[str, Any]:
+        # Settings without a file are written as before it existed (summary.json, sweeps).
+        data = handler(self)
+        if data.get("file") is None:
+            data.pop("file", None)
+        return data
 
     @field_validator("penetration")
     @classmethod
