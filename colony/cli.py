@@ -16,7 +16,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING, get_args
 
 from colony.output import csv_bytes, json_safe
-from colony.scenario import Scenario, ScenarioError, StrategyName, check_scenario, load_scenario
+from colony.scenario import (
+    Scenario,
+    ScenarioError,
+    StrategyName,
+    check_scenario,
+    load_scenario,
+    override,
+)
 
 if TYPE_CHECKING:
     from colony.community.model import ColonyModel
@@ -43,11 +50,7 @@ def _fail(problems: list[str]) -> int:
 def _load(path: str, seed: int | None) -> Scenario:
     scenario = load_scenario(path)
     if seed is not None:
-        if seed < 0:
-            raise ScenarioError([f"--seed: must be >= 0 (got {seed})"])
-        scenario = scenario.model_copy(
-            update={"run": scenario.run.model_copy(update={"seed": seed})}
-        )
+        scenario = override(scenario, "run.seed", seed, option="--seed")
     return scenario
 
 
@@ -75,25 +78,43 @@ def _write_files(outputs: list[tuple[str, Path, bytes]], command: str) -> int:
 
 def _cmd_terrain(args: argparse.Namespace) -> int:
     from colony.outdir import check_out_file
-    from colony.terrain import generate_terrain
+    from colony.terrain import Terrain, TerrainError
     from colony.viz.draw import figure_bytes, terrain_figure
 
-    scenario = _load(args.scenario, args.seed)
+    if args.source is not None:  # a terrain file, checked and drawn
+        for given, option in ((args.seed, "--seed"), (args.construction or None, "--construction")):
+            if given is not None:
+                raise ScenarioError([f"{option}: only for a generated terrain, not with --from"])
+        try:
+            terrain = Terrain.from_geojson_file(args.source)
+        except TerrainError as exc:
+            problem = str(exc).removeprefix("geojson: ")
+            raise ScenarioError([f"--from: {args.source}: {problem}"]) from None
+        name, label = args.source.stem, args.source.name
+    else:
+        from colony.community.model import make_terrain
+
+        scenario = _load(args.scenario, args.seed)
+        if args.construction and scenario.terrain.file is not None:
+            raise ScenarioError(["--construction: the scenario's terrain is a file, not generated"])
+        terrain = None  # generated once the output paths are known to be writable
+        name, label = scenario.name, f"{scenario.name}, seed {scenario.run.seed}"
     png = args.png
     geojson = args.geojson
     if png is None and geojson is None:
-        png = Path("results") / scenario.name / "terrain.png"
+        png = Path("results") / name / "terrain.png"
     problems = []
     for option, path in (("--png", png), ("--geojson", geojson)):
         if path is not None:
             problems += check_out_file(path, option=option)
     if problems:
         return _fail(problems)
-    terrain = generate_terrain(scenario.terrain, scenario.run.seed)
+    if terrain is None:
+        terrain = make_terrain(scenario.terrain, scenario.run.seed)
     # Render everything in memory first, so that a failure writes nothing.
     outputs: list[tuple[str, Path, bytes]] = []
     if png is not None:
-        title = f"{scenario.name}, seed {scenario.run.seed}: {terrain.n_obstacles} obstacles"
+        title = f"{label}: {terrain.n_obstacles} obstacles"
         fig = terrain_figure(terrain, construction=args.construction, title=title)
         outputs.append(("--png", Path(png), figure_bytes(fig)))
     if geojson is not None:
@@ -145,7 +166,9 @@ def _with_settings(scenario: Scenario, settings: Sequence[str]) -> Scenario:
     from colony.scenario import parse_scenario
     from colony.sweep import set_field
 
-    data = scenario.model_dump(mode="json")
+    # Only what was set (as `scenario.override` does): a dump of every default would put the
+    # generator's parameters beside a terrain file, which the scenario refuses.
+    data = scenario.model_dump(mode="json", exclude_unset=True)
     problems = []
     for text in settings:
         key, eq, raw = text.partition("=")
@@ -335,9 +358,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 def _cmd_explore(args: argparse.Namespace) -> int:
     """One explorer from the start to the goal and back home, drawn as the paper's figure 17."""
+    from colony.community.model import make_terrain
     from colony.explorer import Explorer, ExplorerStatus
     from colony.outdir import check_out_file
-    from colony.terrain import generate_terrain
     from colony.viz.draw import explorer_figure, figure_bytes
 
     scenario = _load(args.scenario, args.seed)
@@ -352,7 +375,7 @@ def _cmd_explore(args: argparse.Namespace) -> int:
     problems += check_out_file(png, option="--png")
     if problems:
         return _fail(problems)
-    terrain = generate_terrain(scenario.terrain, scenario.run.seed)
+    terrain = make_terrain(scenario.terrain, scenario.run.seed)
 
     def free_near_centre() -> tuple[float, float]:
         """The free point nearest to the terrain's centre on a fine lattice (default start)."""
@@ -446,7 +469,16 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("terrain", help="generate a scenario's terrain and draw it")
-    p.add_argument("scenario", help="scenario TOML file")
+    what = p.add_mutually_exclusive_group(required=True)
+    what.add_argument("scenario", nargs="?", default=None, help="scenario TOML file")
+    what.add_argument(
+        "--from",
+        dest="source",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="check and draw a terrain GeoJSON file instead of generating one",
+    )
     p.add_argument("--seed", type=int, default=None, help="override [run] seed")
     p.add_argument("--png", type=Path, default=None, help="write the drawing here")
     p.add_argument("--geojson", type=Path, default=None, help="write the obstacles here")

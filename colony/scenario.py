@@ -21,7 +21,8 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator
 
-from colony.terrain.params import TerrainParams
+from colony.limits import estimate_problems
+from colony.terrain.params import Count, Finite, TerrainParams
 
 __all__ = [
     "ColonySettings",
@@ -31,6 +32,7 @@ __all__ = [
     "ScenarioError",
     "check_scenario",
     "load_scenario",
+    "override",
     "parse_scenario",
 ]
 
@@ -38,6 +40,12 @@ StrategyName = Literal["explorer", "random", "bug2", "omniscient"]
 SharingMode = Literal["none", "patches", "maps"]
 ReplanMode = Literal["eager", "lazy"]
 PlacementMode = Literal["random", "clustered"]
+
+#: Largest run seed (numpy takes any non-negative int; the bound keeps it a signed 64-bit int).
+MAX_SEED = 2**63 - 1
+#: Most foragers: 20,000 build in about 2 minutes and step in about 6 s (measured 5 ms and
+#: 0.3 ms per forager); 100,000 took 8 GB and never reached step 5.
+MAX_FORAGERS = 20_000
 
 
 class ScenarioError(ValueError):
@@ -62,8 +70,8 @@ class RunSettings(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    seed: int = Field(0, ge=0, le=2**63 - 1)
-    steps: int = Field(1000, ge=1, le=10_000_000)
+    seed: Count = Field(0, ge=0, le=MAX_SEED)
+    steps: Count = Field(1000, ge=1, le=10_000_000)
 
 
 class ColonySettings(BaseModel):
@@ -83,15 +91,15 @@ class ColonySettings(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    foragers: int = Field(10, ge=1, le=100_000)
-    speed: float = Field(2.0, gt=0, le=1e6)
-    view_radius: float = Field(30.0, gt=0, le=1e7)
+    foragers: Count = Field(10, ge=1, le=MAX_FORAGERS)
+    speed: Finite = Field(2.0, gt=0, le=1e6)
+    view_radius: Finite = Field(30.0, gt=0, le=1e7)
     strategy: StrategyName = "explorer"
     sharing: SharingMode = "none"
-    capacity: int = Field(1, ge=1, le=1_000_000)
+    capacity: Count = Field(1, ge=1, le=1_000_000)
     replan: ReplanMode = "eager"
-    nest: tuple[float, float] | None = None
-    nest_radius: float | None = Field(None, ge=0.0, le=1e7)
+    nest: tuple[Finite, Finite] | None = None
+    nest_radius: Finite | None = Field(None, ge=0.0, le=1e7)
 
     @field_validator("view_radius")
     @classmethod
@@ -117,12 +125,12 @@ class FoodSettings(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    patches: int = Field(5, ge=0, le=10_000)
-    quantity: int = Field(20, ge=1, le=1_000_000_000)
+    patches: Count = Field(5, ge=0, le=10_000)
+    quantity: Count = Field(20, ge=1, le=1_000_000_000)
     placement: PlacementMode = "random"
-    regrowth: float = Field(0.0, ge=0.0, le=1e6)
-    positions: list[tuple[float, float]] | None = Field(None, max_length=10_000)
-    min_distance: float | None = Field(None, ge=0.0, le=1e7)
+    regrowth: Finite = Field(0.0, ge=0.0, le=1e6)
+    positions: list[tuple[Finite, Finite]] | None = Field(None, max_length=10_000)
+    min_distance: Finite | None = Field(None, ge=0.0, le=1e7)
 
 
 class Scenario(BaseModel):
@@ -165,12 +173,15 @@ def _messages(exc: ValidationError) -> list[str]:
     return problems
 
 
-def parse_scenario(data: dict[str, Any], *, name: str = "scenario") -> Scenario:
+def parse_scenario(
+    data: dict[str, Any], *, name: str = "scenario", base: str | Path | None = None
+) -> Scenario:
     """Validate an already-parsed scenario mapping.
 
     Args:
         data: The TOML tables as a dict.
         name: Default name when the mapping has no ``name`` key.
+        base: The folder a relative ``terrain.file`` is relative to (the scenario file's).
 
     Raises:
         ScenarioError: with one message per problem.
@@ -178,13 +189,81 @@ def parse_scenario(data: dict[str, Any], *, name: str = "scenario") -> Scenario:
     if not data:
         raise ScenarioError(["scenario: the file is empty; it needs at least a [run] table"])
     try:
-        scenario = Scenario.model_validate({"name": name, **data})
+        scenario = Scenario.model_validate({"name": name, **_resolve_file(data, base)})
     except ValidationError as exc:
         raise ScenarioError(_messages(exc)) from None
-    problems = _cross_checks(scenario)
+    scenario, problems = _with_terrain_file(scenario)
+    if problems:
+        raise ScenarioError(problems)
+    problems = _cross_checks(scenario) or estimate_problems(scenario)
     if problems:
         raise ScenarioError(problems)
     return scenario
+
+
+def override(scenario: Scenario, field: str, value: Any, *, option: str | None = None) -> Scenario:
+    """The scenario with one field set, validated as a file is (ranges, types, cross checks).
+
+    Args:
+        scenario: A validated scenario.
+        field: The field's dotted name, ``table.key`` (``run.seed``).
+        value: Its new value.
+        option: The command-line option that gave the value (``--seed``); problems with the
+            field are then reported under that name.
+
+    Raises:
+        ScenarioError: with one message per problem.
+    """
+    table, key = field.split(".")
+    data = scenario.model_dump(exclude_unset=True)
+    data[table] = {**data.get(table, {}), key: value}
+    try:
+        return parse_scenario(data, name=scenario.name)
+    except ScenarioError as exc:
+        if option is None:
+            raise
+        problems = [
+            option + p[len(field) :] if p.startswith(field + ":") else p for p in exc.problems
+        ]
+        raise ScenarioError(problems) from None
+
+
+def _resolve_file(data: dict[str, Any], base: str | Path | None) -> dict[str, Any]:
+    """The mapping with a relative ``terrain.file`` made absolute against ``base``."""
+    table = data.get("terrain")
+    if base is None or not isinstance(table, dict):
+        return data
+    file = table.get("file")
+    if not isinstance(file, str) or not file:
+        return data
+    return {**data, "terrain": {**table, "file": str((Path(base) / file).resolve())}}
+
+
+def _with_terrain_file(scenario: Scenario) -> tuple[Scenario, list[str]]:
+    """A scenario whose terrain is a file: the file checked, its size taken (issue 17.10)."""
+    params = scenario.terrain
+    if params.file is None:
+        return scenario, []
+    from colony.terrain import Terrain, TerrainError
+
+    try:
+        terrain = Terrain.from_geojson_file(params.file)
+    except TerrainError as exc:
+        return scenario, [f"terrain.file: {params.file}: {str(exc).removeprefix('geojson: ')}"]
+    given = params.model_fields_set - {"file", "width", "height"}
+    problems = [
+        f"terrain.{key}: not used with terrain.file (the terrain comes from the file)"
+        for key in TerrainParams.model_fields
+        if key in given
+    ]
+    for key, value in (("width", terrain.width), ("height", terrain.height)):
+        if key in params.model_fields_set and getattr(params, key) != value:
+            problems.append(
+                f"terrain.{key}: the file's terrain has {key} {value:g} (got "
+                f"{getattr(params, key):g}); leave it out"
+            )
+    params = params.model_copy(update={"width": terrain.width, "height": terrain.height})
+    return scenario.model_copy(update={"terrain": params}), problems
 
 
 def _cross_checks(scenario: Scenario) -> list[str]:
@@ -279,4 +358,4 @@ def load_scenario(path: str | Path) -> Scenario:
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError([f"scenario: TOML syntax error in {path}: {exc}"]) from None
     stem = "".join(c if c.isalnum() or c in "_.-" else "_" for c in path.stem) or "scenario"
-    return parse_scenario(data, name=stem)
+    return parse_scenario(data, name=stem, base=path.parent)
