@@ -14,7 +14,12 @@ What is here:
   generated terrain for a process pool (`explorer_trial`, replayed by `trial_terrain`), and the
   wall of the figure-16 illustration (`figure16_terrain`);
 - figure helpers (`by_colony_size`, `colony_size_axis`, `plain_log_ticks`);
-- `save`: a figure to ``OUT/<name>.png`` (deterministic bytes) and back as an image to display.
+- `save`: a figure to ``OUT/<name>.png`` (deterministic bytes) and back as an image to display;
+- findings computed from the data, never typed by hand: `compare` (a paired t-interval over seeds
+  of the difference between two strategies, sizes or sharing modes, with a verdict per group that
+  follows from it), `estimate` (a mean with its interval and seeds, in words), `seeds_needed`,
+  and `Findings`, which shows them in the notebook and writes ``OUT/findings.md`` (laid out as
+  the README's findings) and ``OUT/findings.csv``.
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -34,36 +40,48 @@ from scipy import stats
 from colony.community.metrics import TRIP_COLUMNS
 from colony.community.model import ColonyModel, scenario_kwargs
 from colony.explorer import Explorer, ExplorerStatus
-from colony.output import write_bytes
+from colony.output import write_bytes, write_text
 from colony.scenario import load_scenario
 from colony.terrain import Terrain, TerrainParams
 
 __all__ = [
+    "ABOVE",
+    "BELOW",
     "FIGURE16_GOAL",
     "FIGURE16_START",
     "FIGURE16_WALL",
     "SIZES",
     "STRATEGY_COLORS",
     "STRATEGY_ORDER",
+    "UNRESOLVED",
     "AnalysisColony",
+    "Comparison",
+    "Findings",
+    "assemble_findings",
     "band",
     "batch_parameters",
     "bootstrap_mean",
     "by_colony_size",
     "check_size",
     "colony_size_axis",
+    "compare",
+    "estimate",
     "explorer_trial",
     "explorer_trip",
     "figure16_terrain",
+    "fmt",
     "obstacle_density",
+    "paired_interval",
     "plain_log_ticks",
     "random_trip",
     "run_tables",
     "save",
     "scenario",
+    "seeds_needed",
     "summarise",
     "t_interval",
     "trial_terrain",
+    "verdict",
 ]
 
 SIZES = ("small", "full")
@@ -551,3 +569,290 @@ def by_colony_size(
     if title:
         fig.suptitle(title, fontsize=11)
     return fig
+
+
+# ---------------------------------------------------------------------- findings, computed
+
+
+ABOVE, BELOW, UNRESOLVED = "above", "below", "not resolved"
+
+
+def paired_interval(
+    a: Sequence[float], b: Sequence[float], level: float = 0.95
+) -> tuple[float, float, float, int, float]:
+    """``(mean, low, high, n, p)`` of the per-pair difference ``a - b``: its Student-t interval.
+
+    The pairs are the seeds: for one seed every strategy (or colony size, or sharing mode) meets
+    the same food, so the difference of a pair removes the seed's luck, and the interval of the
+    mean difference is the paired t-test (`scipy.stats.ttest_rel`) turned into an interval. A
+    pair with a non-finite value is dropped. Differences that are all equal give a zero-width
+    interval at their value (p 0 when it is not zero, 1 when it is); fewer than two pairs give
+    NaNs (no spread to estimate).
+    """
+    x = np.asarray(a, dtype=np.float64)
+    y = np.asarray(b, dtype=np.float64)
+    if x.shape != y.shape:
+        raise ValueError(f"paired values need equal lengths (got {x.shape} and {y.shape})")
+    ok = np.isfinite(x) & np.isfinite(y)
+    x, y = x[ok], y[ok]
+    n = len(x)
+    if n < 2:
+        return math.nan, math.nan, math.nan, n, math.nan
+    d = x - y
+    mean = float(d.mean())
+    if np.ptp(d) == 0.0:  # no spread (scipy would warn and give NaN)
+        return mean, mean, mean, n, 0.0 if mean != 0.0 else 1.0
+    res = stats.ttest_rel(x, y)
+    ci = res.confidence_interval(level)
+    return mean, float(ci.low), float(ci.high), n, float(res.pvalue)
+
+
+def verdict(low: float, high: float) -> str:
+    """`ABOVE` when the interval of a difference lies above 0, `BELOW` under it, else
+    `UNRESOLVED` (it holds 0, or is NaN)."""
+    if low > 0.0:
+        return ABOVE
+    if high < 0.0:
+        return BELOW
+    return UNRESOLVED
+
+
+def fmt(value: float, digits: int = 3) -> str:
+    """``value`` to ``digits`` significant digits, without an exponent for everyday sizes."""
+    if not math.isfinite(value):
+        return "n/a"
+    if value == 0.0:
+        return "0"
+    magnitude = math.floor(math.log10(abs(value)))
+    decimals = max(0, digits - 1 - magnitude)
+    if magnitude < -4 or magnitude >= digits + 3:
+        return f"{value:.{digits - 1}e}"
+    return f"{value:.{decimals}f}"
+
+
+def estimate(mean: float, low: float, high: float, n: int, unit: str = "seeds") -> str:
+    """``"m (95 % CI lo to hi, n seeds)"``: a mean with its interval and sample size."""
+    return f"{fmt(mean)} (95 % CI {fmt(low)} to {fmt(high)}, {n} {unit})"
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """A paired comparison of ``value`` between ``a`` and ``b`` (values of ``column``), per group.
+
+    ``table`` has one row per group of ``by``: the group's keys, ``mean_a``, ``mean_b`` (over the
+    paired seeds), ``diff``, ``low``, ``high`` (the mean of ``a - b`` and its interval), ``n``
+    (seeds paired), ``p`` and ``verdict`` (`ABOVE`, `BELOW` or `UNRESOLVED`).
+    """
+
+    value: str
+    column: str
+    a: Any
+    b: Any
+    by: tuple[str, ...]
+    level: float
+    table: pd.DataFrame
+
+    def count(self, word: str) -> int:
+        """How many groups have the verdict ``word``."""
+        return int((self.table["verdict"] == word).sum())
+
+    def sentence(
+        self,
+        *,
+        above: str = "above",
+        below: str = "below",
+        over: str = "colony sizes",
+        unit: str = "",
+    ) -> str:
+        """The verdicts in words, one clause per group of ``by[:-1]``, counted over ``by[-1]``.
+
+        E.g. ``"sharing none: explorer above random at 4 of 5 colony sizes (2, 4, 8, 16), not
+        resolved at 1"``, then the test and the seeds. ``above``/``below`` name the two
+        verdicts (e.g. "later"/"sooner" for a time); ``unit`` follows the values listed.
+        """
+        words = {ABOVE: above, BELOW: below}
+        outer, inner = list(self.by[:-1]), self.by[-1]
+        groups = self.table.groupby(outer, sort=False) if outer else [((), self.table)]
+        clauses = []
+        for key, group in groups:
+            key = key if isinstance(key, tuple) else (key,)
+            head = ", ".join(f"{k} {v}" for k, v in zip(outer, key, strict=True))
+            m = len(group)
+            parts = []
+            for word in (ABOVE, BELOW, UNRESOLVED):
+                at = group.loc[group["verdict"] == word, inner].tolist()
+                if not at:
+                    continue
+                listed = ", ".join(str(v) for v in at) + (f" {unit}" if unit else "")
+                if word == UNRESOLVED:
+                    parts.append(f"not resolved at {listed}")
+                else:
+                    parts.append(
+                        f"{self.a} {words[word]} {self.b} at {len(at)} of {m} {over} ({listed})"
+                    )
+            clauses.append((f"{head}: " if head else "") + ", ".join(parts))
+        n = self.table["n"]
+        seeds = f"{n.min()}" if n.min() == n.max() else f"{n.min()} to {n.max()}"
+        return (
+            "; ".join(clauses)
+            + f" (paired {self.level:.0%} t-interval of the per-seed difference; {seeds} seeds)"
+        ).replace("95%", "95 %")
+
+    def rows(self) -> pd.DataFrame:
+        """The table in the long layout of ``findings.csv``."""
+        t = self.table
+        group = t[list(self.by)].astype(str).agg("; ".join, axis=1) if len(t) else []
+        return pd.DataFrame(
+            {
+                "quantity": self.value,
+                "group": group,
+                "compared": f"{self.column}: {self.a} - {self.b}",
+                "mean_a": t["mean_a"],
+                "mean_b": t["mean_b"],
+                "mean": t["diff"],
+                "low": t["low"],
+                "high": t["high"],
+                "n": t["n"],
+                "p": t["p"],
+                "verdict": t["verdict"],
+            }
+        )
+
+
+def compare(
+    runs: pd.DataFrame,
+    value: str,
+    a: Any,
+    b: Any,
+    *,
+    column: str = "strategy",
+    by: Sequence[str] = ("foragers",),
+    pair: str = "seed",
+    level: float = 0.95,
+) -> Comparison:
+    """`Comparison` of ``value`` for ``column == a`` against ``column == b``, paired on ``pair``.
+
+    Within each group of ``by`` (e.g. sharing mode and colony size) the runs of ``a`` and ``b``
+    are matched on ``pair`` (the seed; a seed missing on one side is left out) and
+    `paired_interval` is taken of ``a - b``. Every other column of ``runs`` must be the same for
+    the two rows of a pair, so there must be at most one run per ``(by, column, pair)``.
+
+    Raises:
+        ValueError: when a group has two runs of one side for one seed, or names no such column.
+    """
+    by = tuple(by)
+    for name in (value, column, pair, *by):
+        if name not in runs.columns:
+            raise ValueError(f"compare: no column {name!r} in the runs")
+    out = []
+    for key, group in runs.groupby(list(by), sort=True):
+        key = key if isinstance(key, tuple) else (key,)
+        sides = []
+        for side in (a, b):
+            s = group.loc[group[column] == side, [pair, value]]
+            if s[pair].duplicated().any():
+                raise ValueError(f"compare: two runs of {column}={side!r} for one {pair} at {key}")
+            sides.append(s.set_index(pair)[value])
+        both = sides[0].index.intersection(sides[1].index).sort_values()
+        xa, xb = sides[0].reindex(both).to_numpy(float), sides[1].reindex(both).to_numpy(float)
+        diff, low, high, n, p = paired_interval(xa, xb, level)
+        ok = np.isfinite(xa) & np.isfinite(xb)
+        mean_a = float(xa[ok].mean()) if ok.any() else math.nan
+        mean_b = float(xb[ok].mean()) if ok.any() else math.nan
+        out.append((*key, mean_a, mean_b, diff, low, high, n, p, verdict(low, high)))
+    table = pd.DataFrame(
+        out, columns=[*by, "mean_a", "mean_b", "diff", "low", "high", "n", "p", "verdict"]
+    )
+    return Comparison(value, column, a, b, by, level, table)
+
+
+def seeds_needed(comparison: Comparison, level: float = 0.95, cap: int = 10_000) -> pd.Series:
+    """Per group: the seeds a paired t-interval needs to exclude 0 if the mean difference and
+    its spread stay as estimated (the smallest n with t(n-1) s / sqrt(n) < |d|); ``cap`` when
+    even that many would not (or the difference is 0), NaN with fewer than two seeds.
+
+    A rough planning number, not a power analysis: with a noisy estimate of d, take more.
+    """
+    t = comparison.table
+    spread = (t["high"] - t["low"]) / 2.0
+    quantile = stats.t.ppf(0.5 + level / 2, t["n"] - 1)
+    s = spread * np.sqrt(t["n"]) / quantile  # the standard deviation of the differences
+    need = []
+    for d, sd, n in zip(t["diff"].abs(), s, t["n"], strict=True):
+        if n < 2 or not math.isfinite(sd):
+            need.append(math.nan)
+            continue
+        if sd == 0.0:
+            need.append(2 if d > 0 else cap)
+            continue
+        k = 2
+        while k < cap and stats.t.ppf(0.5 + level / 2, k - 1) * sd / math.sqrt(k) >= d:
+            k += 1
+        need.append(k)
+    return pd.Series(need, index=t.index, name="seeds_needed")
+
+
+FINDINGS_PARTS = ("foraging_efficiency", "exploration")
+
+
+class Findings:
+    """The findings of one notebook, as they are computed: shown, then written with the others.
+
+    `add` returns the finding as `IPython.display.Markdown` (to display in the notebook) and keeps
+    its sentence and its numbers; `write` puts them in ``OUT/findings_<part>.md`` and ``.csv``
+    and assembles ``OUT/findings.md`` and ``OUT/findings.csv`` from the parts present, in
+    `FINDINGS_PARTS` order. ``findings.md`` is laid out as the README's findings (a bullet per
+    finding), so refreshing the README is one copy.
+    """
+
+    def __init__(self, part: str, size: str) -> None:
+        if part not in FINDINGS_PARTS:
+            raise ValueError(f"Findings: part must be one of {', '.join(FINDINGS_PARTS)}")
+        self.part, self.size = part, check_size(size)
+        self.items: list[tuple[str, str]] = []
+        self.tables: list[pd.DataFrame] = []
+
+    def add(self, key: str, text: str, rows: pd.DataFrame | None = None) -> Any:
+        """Keep finding ``key`` (``text``: markdown, one bullet) with its ``rows`` of numbers."""
+        from IPython.display import Markdown
+
+        if any(k == key for k, _ in self.items):
+            raise ValueError(f"Findings: {key!r} added twice")
+        self.items.append((key, text.strip()))
+        if rows is not None:
+            self.tables.append(rows.assign(finding=key))
+        return Markdown(f"**Finding ({key}).** {text.strip()}")
+
+    def write(self, out: str | os.PathLike) -> Path:
+        """Write this part and reassemble the whole; returns the path of ``findings.md``."""
+        out = Path(out)
+        body = "\n".join(f"- {text}" for _, text in self.items) + "\n"
+        write_text(out / f"findings_{self.part}.md", f"<!-- size: {self.size} -->\n{body}")
+        cols = ["finding", "quantity", "group", "compared", "mean_a", "mean_b"]
+        cols += ["mean", "low", "high", "n", "p", "verdict"]
+        table = pd.concat(self.tables, ignore_index=True) if self.tables else pd.DataFrame()
+        table = table.reindex(columns=cols).assign(part=self.part, size=self.size)
+        write_text(out / f"findings_{self.part}.csv", table.to_csv(index=False))
+        return assemble_findings(out)
+
+
+def assemble_findings(out: str | os.PathLike) -> Path:
+    """``OUT/findings.md`` and ``.csv`` from the parts written there (see `Findings`)."""
+    out = Path(out)
+    texts, tables, sizes = [], [], []
+    for part in FINDINGS_PARTS:
+        md, csv = out / f"findings_{part}.md", out / f"findings_{part}.csv"
+        if md.is_file():
+            head, _, body = md.read_text(encoding="utf-8").partition("\n")
+            sizes.append(f"{part}: {head.removeprefix('<!-- size: ').removesuffix(' -->')}")
+            texts.append(body.rstrip("\n"))
+        if csv.is_file():
+            tables.append(pd.read_csv(csv))
+    intro = (
+        "<!-- written by python -m analysis (" + "; ".join(sizes) + "); the README's findings "
+        "are this file, copied between its findings markers -->\n"
+    )
+    write_text(out / "findings.md", intro + "\n".join(texts) + "\n")
+    frame = pd.concat(tables, ignore_index=True) if tables else pd.DataFrame()
+    write_text(out / "findings.csv", frame.to_csv(index=False))
+    return out / "findings.md"

@@ -17,6 +17,7 @@ import nbformat
 import numpy as np
 import pandas as pd
 import pytest
+from scipy import stats
 
 from analysis import common, runner
 from colony.community.model import ColonyModel
@@ -185,6 +186,165 @@ def test_band_keeps_a_finished_run_at_its_final_value_and_clips():
     assert list(b["mean"]) == pytest.approx([0.15, 0.55, 0.75])
     assert (b.low >= 0).all() and (b.high <= 1).all()
     assert list(b.n) == [2, 2, 2]
+
+
+# ---------------------------------------------------------------------- computed findings
+
+
+def _paired_runs(groups: dict, seeds: int, strategies=("explorer", "random")) -> pd.DataFrame:
+    """Runs of two strategies over seeds: ``groups[foragers] = (values_a, values_b)``."""
+    rows = []
+    for n, per_side in groups.items():
+        for strategy, values in zip(strategies, per_side, strict=True):
+            for seed in range(seeds):
+                rows.append({"foragers": n, "strategy": strategy, "seed": seed, "v": values[seed]})
+    return pd.DataFrame(rows)
+
+
+def test_paired_interval_is_the_t_interval_of_the_differences():
+    rng = np.random.default_rng(7)
+    a = rng.normal(1.0, 1.0, 12)
+    b = a - rng.normal(0.3, 0.2, 12)
+    mean, low, high, n, p = common.paired_interval(a, b)
+    d = a - b
+    half = 2.200985160082949 * d.std(ddof=1) / np.sqrt(12)  # t(0.975, 11)
+    assert n == 12
+    assert mean == pytest.approx(d.mean())
+    assert (low, high) == pytest.approx((d.mean() - half, d.mean() + half))
+    t = d.mean() / (d.std(ddof=1) / np.sqrt(12))
+    assert p == pytest.approx(2 * stats.t.sf(abs(t), 11))
+    # A pair with a NaN is dropped; fewer than two pairs: nothing to estimate.
+    assert common.paired_interval([1.0, 2.0, np.nan], [0.0, 0.5, 1.0])[3] == 2
+    assert np.isnan(common.paired_interval([1.0], [0.0])[1])
+    # Equal differences: a zero-width interval at them.
+    assert common.paired_interval([2.0, 3.0, 5.0], [1.0, 2.0, 4.0])[:3] == (1.0, 1.0, 1.0)
+    with pytest.raises(ValueError, match="equal lengths"):
+        common.paired_interval([1.0, 2.0], [1.0])
+
+
+def test_compare_resolves_disjoint_and_leaves_overlapping_unresolved():
+    rng = np.random.default_rng(1)
+    noise = rng.normal(0.0, 0.05, size=(3, 2, 8))
+    runs = _paired_runs(
+        {
+            1: (1.0 + noise[0, 0], 1.0 + noise[0, 1]),  # the same mean: overlapping
+            2: (2.0 + noise[1, 0], 1.0 + noise[1, 1]),  # a far above b: disjoint
+            4: (1.0 + noise[2, 0], 2.0 + noise[2, 1]),  # a far below b
+        },
+        seeds=8,
+    )
+    c = common.compare(runs, "v", "explorer", "random")
+    assert list(c.table.foragers) == [1, 2, 4]
+    assert list(c.table.verdict) == [common.UNRESOLVED, common.ABOVE, common.BELOW]
+    assert list(c.table.n) == [8, 8, 8]
+    assert c.table["diff"].iloc[1] == pytest.approx(1.0, abs=0.1)
+    assert (c.count(common.ABOVE), c.count(common.BELOW), c.count(common.UNRESOLVED)) == (1, 1, 1)
+    text = c.sentence()
+    assert "explorer above random at 1 of 3 colony sizes (2)" in text
+    assert "explorer below random at 1 of 3 colony sizes (4)" in text
+    assert "not resolved at 1" in text
+    assert "8 seeds" in text and "paired 95 % t-interval" in text
+
+
+def test_compare_pairs_by_seed_where_the_unpaired_intervals_overlap():
+    """The seed's luck is shared by both strategies (correlated): a small steady advantage is
+    resolved by pairing although each strategy's own interval is much wider than it."""
+    rng = np.random.default_rng(3)
+    luck = rng.normal(10.0, 3.0, 10)  # the food of each seed, the same for both strategies
+    gain = 0.2 + rng.normal(0.0, 0.05, 10)
+    runs = _paired_runs(
+        {1: (luck + gain, luck), 2: (luck + 0.2 * np.sign(np.arange(10) % 2 - 0.5), luck)}, 10
+    )
+    _, low_a, high_a, _ = common.t_interval(luck + gain)
+    _, low_b, high_b, _ = common.t_interval(luck)
+    assert low_a < high_b and low_b < high_a  # the unpaired intervals overlap
+    c = common.compare(runs, "v", "explorer", "random")
+    assert list(c.table.verdict) == [common.ABOVE, common.UNRESOLVED]  # +-0.2 alternating: mean 0
+    # Shuffling the seeds of one side breaks the pairs: no longer resolved.
+    shuffled = runs.copy()
+    mine = (shuffled.strategy == "random") & (shuffled.foragers == 1)
+    shuffled.loc[mine, "seed"] = rng.permutation(shuffled.loc[mine, "seed"].to_numpy())
+    assert common.compare(shuffled, "v", "explorer", "random").table.verdict.iloc[0] == (
+        common.UNRESOLVED
+    )
+
+
+def test_compare_over_another_column_with_missing_seeds_and_groups():
+    runs = pd.DataFrame(
+        {
+            "sharing": ["none"] * 6 + ["patches"] * 6,
+            "foragers": [1, 1, 1, 2, 2, 2] * 2,
+            "strategy": "explorer",
+            "seed": [0, 1, 2] * 4,
+            "v": [1.0, 2.0, 3.0, 1.5, 2.5, 3.4, 1.2, 2.3, 3.1, 1.4, np.nan, 3.6],
+        }
+    )
+    c = common.compare(runs, "v", 2, 1, column="foragers", by=("sharing",))
+    assert list(c.table.sharing) == ["none", "patches"]
+    assert list(c.table.n) == [3, 2]  # the NaN drops one pair
+    assert c.table["diff"].iloc[0] == pytest.approx((0.5 + 0.5 + 0.4) / 3)
+    assert c.table.verdict.iloc[0] == common.ABOVE
+    # A seed missing on one side is left out of the pairs.
+    fewer = runs.drop(index=[0])
+    assert common.compare(fewer, "v", 2, 1, column="foragers", by=("sharing",)).table.n.iloc[0] == 2
+    with pytest.raises(ValueError, match="two runs"):
+        common.compare(pd.concat([runs, runs]), "v", 2, 1, column="foragers", by=("sharing",))
+    with pytest.raises(ValueError, match="no column 'nope'"):
+        common.compare(runs, "nope", 2, 1, column="foragers")
+    two = common.compare(runs, "v", 2, 1, column="foragers", by=("sharing", "strategy"))
+    assert two.sentence(over="strategies").startswith("sharing none: 2 above 1 at 1 of 1")
+
+
+def test_seeds_needed_is_the_smallest_sample_that_resolves():
+    rng = np.random.default_rng(5)
+    diff = rng.normal(0.0, 1.0, 6)
+    diff = (diff - diff.mean()) / diff.std(ddof=1) * 1.0 + 0.5  # mean 0.5, sd 1 exactly
+    runs = _paired_runs({1: (diff, np.zeros(6))}, 6)
+    c = common.compare(runs, "v", "explorer", "random")
+    assert c.table.verdict.iloc[0] == common.UNRESOLVED
+    k = int(common.seeds_needed(c).iloc[0])
+
+    def resolves(n):
+        return stats.t.ppf(0.975, n - 1) * 1.0 / np.sqrt(n) < 0.5
+
+    assert resolves(k) and not resolves(k - 1)
+    assert 17 <= k <= 19  # (1.96 sd / d)^2 = 15.4, a little more for t
+    same = _paired_runs({1: (np.ones(4), np.ones(4))}, 4)
+    assert (
+        common.seeds_needed(common.compare(same, "v", "explorer", "random"), cap=50).iloc[0] == 50
+    )
+
+
+def test_fmt_and_estimate():
+    assert common.fmt(0.0123456) == "0.0123"
+    assert common.fmt(1234.5) == "1234"
+    assert common.fmt(1.0) == "1.00"
+    assert common.fmt(float("nan")) == "n/a"
+    assert common.estimate(0.5, 0.25, 0.75, 5) == "0.500 (95 % CI 0.250 to 0.750, 5 seeds)"
+
+
+def test_findings_are_written_as_the_readme_bullets_and_a_csv(tmp_path):
+    runs = _paired_runs({1: (np.arange(4.0) + 1, np.arange(4.0)), 2: (np.ones(4), np.ones(4))}, 4)
+    c = common.compare(runs, "v", "explorer", "random")
+    second = common.Findings("exploration", "small")
+    second.add("ratio", "the way out is longer")
+    second.write(tmp_path)
+    first = common.Findings("foraging_efficiency", "small")
+    shown = first.add("efficiency", c.sentence(), rows=c.rows())
+    assert "explorer above random at 1 of 2" in shown.data
+    with pytest.raises(ValueError, match="twice"):
+        first.add("efficiency", "again")
+    path = first.write(tmp_path)
+    text = path.read_text(encoding="utf-8").splitlines()
+    assert text[0].startswith("<!--") and "foraging_efficiency: small" in text[0]
+    # The foraging part comes first although written last; one bullet per finding.
+    assert text[1:] == [f"- {c.sentence()}", "- the way out is longer"]
+    table = pd.read_csv(tmp_path / "findings.csv")
+    assert list(table.finding) == ["efficiency", "efficiency"]
+    assert list(table.verdict) == [common.ABOVE, common.UNRESOLVED]
+    assert list(table.n) == [4, 4] and set(table.part) == {"foraging_efficiency"}
+    with pytest.raises(ValueError, match="part"):
+        common.Findings("nope", "small")
 
 
 # ---------------------------------------------------------------------- the kernel
