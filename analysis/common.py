@@ -50,6 +50,7 @@ __all__ = [
     "FIGURE16_GOAL",
     "FIGURE16_START",
     "FIGURE16_WALL",
+    "SHARING_ORDER",
     "SIZES",
     "STRATEGY_COLORS",
     "STRATEGY_ORDER",
@@ -73,6 +74,7 @@ __all__ = [
     "obstacle_density",
     "paired_interval",
     "plain_log_ticks",
+    "plural",
     "random_trip",
     "run_tables",
     "save",
@@ -87,6 +89,7 @@ __all__ = [
 SIZES = ("small", "full")
 ROOT = Path(__file__).resolve().parent.parent
 STRATEGY_ORDER = ("explorer", "random", "bug2", "omniscient")
+SHARING_ORDER = ("none", "patches", "maps")
 STRATEGY_COLORS = {
     "explorer": "#1f77b4",
     "random": "#ff7f0e",
@@ -630,9 +633,29 @@ def fmt(value: float, digits: int = 3) -> str:
     return f"{value:.{decimals}f}"
 
 
-def estimate(mean: float, low: float, high: float, n: int, unit: str = "seeds") -> str:
-    """``"m (95 % CI lo to hi, n seeds)"``: a mean with its interval and sample size."""
-    return f"{fmt(mean)} (95 % CI {fmt(low)} to {fmt(high)}, {n} {unit})"
+def estimate(
+    mean: float,
+    low: float,
+    high: float,
+    n: int,
+    unit: str = "seeds",
+    *,
+    digits: int = 3,
+    extra: str = "",
+) -> str:
+    """``"m (95 % CI lo to hi, n seeds)"``: a mean with its interval and sample size in words.
+
+    With fewer than two in the sample there is no interval to give, and the words say so.
+    ``unit`` is the plural (a trailing "s" is dropped for one); ``extra`` is added inside the
+    parentheses; ``digits`` are significant digits (use more for ratios near 1).
+    """
+    size = f"{n} {unit.removesuffix('s') if n == 1 else unit}"
+    inside = (
+        f"95 % CI {fmt(low, digits)} to {fmt(high, digits)}, {size}"
+        if n >= 2
+        else (f"{size}: no interval")
+    )
+    return f"{fmt(mean, digits)} ({inside}{extra})"
 
 
 @dataclass(frozen=True)
@@ -685,7 +708,8 @@ class Comparison:
                     continue
                 listed = ", ".join(str(v) for v in at) + (f" {unit}" if unit else "")
                 if word == UNRESOLVED:
-                    parts.append(f"not resolved at {listed}")
+                    lead = "" if parts else f"{self.a} against {self.b} "
+                    parts.append(f"{lead}not resolved at {listed}")
                 else:
                     parts.append(
                         f"{self.a} {words[word]} {self.b} at {len(at)} of {m} {over} ({listed})"
@@ -763,7 +787,24 @@ def compare(
     table = pd.DataFrame(
         out, columns=[*by, "mean_a", "mean_b", "diff", "low", "high", "n", "p", "verdict"]
     )
+    table = table.sort_values(list(by), key=_in_order, kind="stable").reset_index(drop=True)
     return Comparison(value, column, a, b, by, level, table)
+
+
+_ORDERS = {"strategy": STRATEGY_ORDER, "sharing": SHARING_ORDER}
+
+
+def _in_order(col: pd.Series) -> pd.Series:
+    """Sort key: strategies and sharing modes in their usual order, anything else as it is."""
+    order = _ORDERS.get(str(col.name))
+    if order is None:
+        return col
+    return col.map({v: i for i, v in enumerate(order)}).fillna(len(order))
+
+
+def plural(n: int, word: str) -> str:
+    """``"1 forager"``, ``"2 foragers"``."""
+    return f"{n} {word}" if n == 1 else f"{n} {word}s"
 
 
 def seeds_needed(comparison: Comparison, level: float = 0.95, cap: int = 10_000) -> pd.Series:

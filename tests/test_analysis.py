@@ -30,6 +30,7 @@ FIGURES = {
         "foraging_return_ratios",
         "foraging_coverage",
         "foraging_food_over_time",
+        "foraging_main_comparison",
     ),
     "exploration": ("exploration_ratios", "exploration_examples", "exploration_figure16"),
 }
@@ -42,6 +43,8 @@ COLOURS = {
     "exploration_examples": ("#1f6fb2", "#d62728", "#2ca02c"),
     # the obstacle, the steps while edge following, the cut nodes steered to
     "exploration_figure16": ("#5b6770", "#9467bd", "#d62728"),
+    # explorer, random, bug2: no omniscient in the focused experiment
+    "foraging_main_comparison": STRATEGY_COLOURS[:3],
 }
 
 
@@ -293,6 +296,13 @@ def test_compare_over_another_column_with_missing_seeds_and_groups():
         common.compare(runs, "nope", 2, 1, column="foragers")
     two = common.compare(runs, "v", 2, 1, column="foragers", by=("sharing", "strategy"))
     assert two.sentence(over="strategies").startswith("sharing none: 2 above 1 at 1 of 1")
+    # Sharing modes and strategies come in their usual order, not the alphabet's.
+    modes = runs.assign(sharing=runs.sharing.map({"none": "patches", "patches": "maps"}))
+    order = common.compare(modes, "v", 2, 1, column="foragers", by=("sharing",)).table.sharing
+    assert list(order) == ["patches", "maps"]
+    # A clause with nothing resolved still names what was compared.
+    flat = common.compare(runs.assign(v=1.0), "v", 2, 1, column="foragers", by=("sharing",))
+    assert flat.sentence().startswith("2 against 1 not resolved at none, patches (")
 
 
 def test_seeds_needed_is_the_smallest_sample_that_resolves():
@@ -321,6 +331,10 @@ def test_fmt_and_estimate():
     assert common.fmt(1.0) == "1.00"
     assert common.fmt(float("nan")) == "n/a"
     assert common.estimate(0.5, 0.25, 0.75, 5) == "0.500 (95 % CI 0.250 to 0.750, 5 seeds)"
+    assert common.estimate(1.0017, 1.0, 1.01, 2, "terrains", digits=4, extra="; x") == (
+        "1.002 (95 % CI 1.000 to 1.010, 2 terrains; x)"
+    )
+    assert common.estimate(2.0, 2.0, 2.0, 1) == "2.00 (1 seed: no interval)"
 
 
 def test_findings_are_written_as_the_readme_bullets_and_a_csv(tmp_path):
@@ -397,7 +411,20 @@ def test_each_notebook_runs_at_small_size_and_draws_its_figures(tmp_path, name):
         assert len(np.unique(image[..., :3].reshape(-1, 3), axis=0)) > 50
         for colour in COLOURS[figure]:
             assert _pixels_near(image, colour) >= 20, f"{figure}.png shows no {colour}"
+    # The findings, computed: one bullet each, every number with its sample size.
+    findings = (out / "findings.md").read_text(encoding="utf-8").splitlines()
+    assert findings[0].startswith("<!--") and f"{name}: small" in findings[0]
+    assert len(findings) >= 3 and all(line.startswith("- ") for line in findings[1:])
+    table = pd.read_csv(out / "findings.csv")
+    assert set(table.part) == {name} and (table["size"] == "small").all()
     if name == "foraging_efficiency":
+        text = "\n".join(findings)
+        for other in ("random", "bug2", "omniscient"):
+            assert f"explorer against {other}" in text or f"explorer above {other}" in text
+        assert "3 seeds" in text  # the focused experiment at small size
+        assert set(table.verdict.dropna()) <= {common.ABOVE, common.BELOW, common.UNRESOLVED}
+        focus = pd.read_csv(out / "foraging_focus_runs.csv")
+        assert len(focus) == 3 * 2 * 3 * 3  # strategies x sharing x sizes x seeds
         runs = pd.read_csv(out / "foraging_runs.csv")
         # The small sweep still covers every strategy and sharing mode, over 3 sizes x 2 seeds.
         assert len(runs) == 4 * 3 * 3 * 2
