@@ -7,7 +7,9 @@
 
 Each notebook reads ``SIZE`` (``"small"`` or ``"full"``) and ``OUT`` (where it writes its
 figures) from its cell tagged ``parameters``; `analysis.runner` replaces that cell, executes the
-notebook with nbclient and writes it as HTML beside the figures.
+notebook with nbclient and writes it as HTML beside the figures. Each notebook also computes
+its findings from the data (`common.compare`, `common.Findings`) and writes them to
+``OUT/findings.md`` (laid out as the README's findings) and ``OUT/findings.csv``.
 """
 
 from analysis.runner import NOTEBOOKS, SIZES, execute_notebook, main
