@@ -17,6 +17,10 @@ bare ``python``/``python3`` (jupyter_client replaces it with `sys.executable`) o
 temporary folder and used instead. The kernel talks over local (IPC) sockets in a temporary
 folder, not TCP ports.
 
+``--readme README.md`` (full size only): when every notebook ran, the README's block between
+``<!-- findings begin -->`` and ``<!-- findings end -->`` is replaced by the run's
+``DIR/findings.md`` (`copy_findings`), so refreshing the README's findings is one step.
+
 Exit status: 0 when every notebook ran; 1 when one failed (its HTML is still written, with the
 error in it, and the others still run); 2 for bad arguments.
 """
@@ -43,9 +47,12 @@ from nbconvert import HTMLExporter
 from nbformat import NotebookNode
 
 __all__ = [
+    "FINDINGS_BEGIN",
+    "FINDINGS_END",
     "HERE",
     "NOTEBOOKS",
     "SIZES",
+    "copy_findings",
     "execute_notebook",
     "inject_parameters",
     "kernel_manager",
@@ -61,6 +68,7 @@ HERE = Path(__file__).resolve().parent
 KERNEL_NAME = "python3"
 # Seconds one cell may run, by size (the full sweep is one long cell).
 TIMEOUTS = {"small": 600, "full": 4 * 3600}
+FINDINGS_BEGIN, FINDINGS_END = "<!-- findings begin -->", "<!-- findings end -->"
 
 
 def notebook_path(name: str) -> Path:
@@ -162,6 +170,26 @@ def write_html(nb: NotebookNode, path: str | os.PathLike) -> Path:
     return write_text(Path(path), body)
 
 
+def copy_findings(findings: str | os.PathLike, readme: str | os.PathLike) -> Path:
+    """Replace the block between the findings markers of ``readme`` by the text of ``findings``
+    (its first line, an HTML comment saying where it came from, is kept too); written atomically.
+
+    Raises:
+        ValueError: when ``readme`` does not have each marker once, in order.
+    """
+    from colony.output import write_text
+
+    text = Path(readme).read_text(encoding="utf-8")
+    if text.count(FINDINGS_BEGIN) != 1 or text.count(FINDINGS_END) != 1:
+        raise ValueError(f"{readme}: needs one {FINDINGS_BEGIN!r} and one {FINDINGS_END!r}")
+    head, _, rest = text.partition(FINDINGS_BEGIN)
+    if FINDINGS_END not in rest:
+        raise ValueError(f"{readme}: {FINDINGS_END!r} comes before {FINDINGS_BEGIN!r}")
+    _, _, tail = rest.partition(FINDINGS_END)
+    body = Path(findings).read_text(encoding="utf-8").strip("\n")
+    return write_text(Path(readme), f"{head}{FINDINGS_BEGIN}\n{body}\n{FINDINGS_END}{tail}")
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="python -m analysis",
@@ -173,6 +201,13 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=Path("results/analysis"), help="output folder")
     p.add_argument(
         "--only", action="append", default=None, metavar="NAME", help="run only this notebook"
+    )
+    p.add_argument(
+        "--readme",
+        type=Path,
+        default=None,
+        metavar="PATH",
+        help="full size only: copy the run's findings.md into this README's findings block",
     )
     return p
 
@@ -187,6 +222,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     for name in names:
         if name not in NOTEBOOKS:
             problems.append(f"--only: no notebook {name!r}; one of {', '.join(NOTEBOOKS)}")
+    if args.readme is not None:
+        if args.size != "full":
+            problems.append("--readme: only the findings of a full-size run go into the README")
+        elif not args.readme.is_file():
+            problems.append(f"--readme: no file {str(args.readme)!r}")
+        else:
+            text = args.readme.read_text(encoding="utf-8")
+            if text.count(FINDINGS_BEGIN) != 1 or text.count(FINDINGS_END) != 1:
+                problems.append(
+                    f"--readme: {str(args.readme)!r} needs exactly one findings block, "
+                    f"{FINDINGS_BEGIN} ... {FINDINGS_END}"
+                )
     if problems:
         for line in problems:
             print(f"python -m analysis: {line}", file=sys.stderr)
@@ -220,4 +267,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"{name}: {seconds:.0f} s; wrote {html.name} and {', '.join(figures)}")
     total = time.perf_counter() - clock
     print(f"{len(names) - len(failed)} of {len(names)} notebooks ran, in {total:.0f} s")
+    if args.readme is not None and not failed:
+        readme = copy_findings(out / "findings.md", args.readme)
+        print(f"copied {out / 'findings.md'} into {readme}")
     return 1 if failed else 0

@@ -107,6 +107,43 @@ def test_a_bad_size_exits_2_naming_the_sizes_and_writes_nothing(tmp_path, size):
     assert not out.exists()
 
 
+def test_readme_is_refused_at_small_size_and_when_missing(tmp_path, capsys):
+    readme = tmp_path / "README.md"
+    readme.write_text("x\n", encoding="utf-8")
+    out = tmp_path / "out"
+    assert runner.main(["--size", "small", "--out", str(out), "--readme", str(readme)]) == 2
+    assert "--readme" in capsys.readouterr().err
+    assert runner.main(["--out", str(out), "--readme", str(tmp_path / "nope.md")]) == 2
+    assert runner.main(["--out", str(out), "--readme", str(readme)]) == 2  # no markers
+    assert "exactly one findings block" in capsys.readouterr().err
+    assert not out.exists() and readme.read_text(encoding="utf-8") == "x\n"
+
+
+def test_copy_findings_replaces_only_the_block_between_the_markers(tmp_path):
+    readme = tmp_path / "README.md"
+    begin, end = runner.FINDINGS_BEGIN, runner.FINDINGS_END
+    readme.write_text(f"# t\n\nbefore\n{begin}\n- old\n- older\n{end}\nafter\n", encoding="utf-8")
+    findings = tmp_path / "findings.md"
+    findings.write_text("<!-- from a run -->\n- new one\n- new two\n", encoding="utf-8")
+    runner.copy_findings(findings, readme)
+    assert readme.read_text(encoding="utf-8") == (
+        f"# t\n\nbefore\n{begin}\n<!-- from a run -->\n- new one\n- new two\n{end}\nafter\n"
+    )
+    runner.copy_findings(findings, readme)  # again: the same
+    assert readme.read_text(encoding="utf-8").count("new one") == 1
+    for bad in (f"{end}\n{begin}\n", f"{begin}\n", f"{begin}{end}{begin}{end}"):
+        readme.write_text(bad, encoding="utf-8")
+        with pytest.raises(ValueError, match="findings"):
+            runner.copy_findings(findings, readme)
+        assert readme.read_text(encoding="utf-8") == bad
+
+
+def test_the_readme_has_one_findings_block():
+    text = (runner.HERE.parent / "README.md").read_text(encoding="utf-8")
+    assert text.count(runner.FINDINGS_BEGIN) == text.count(runner.FINDINGS_END) == 1
+    assert text.index(runner.FINDINGS_BEGIN) < text.index(runner.FINDINGS_END)
+
+
 def test_an_unknown_notebook_exits_2(tmp_path):
     assert runner.main(["--size", "small", "--out", str(tmp_path), "--only", "nope"]) == 2
 
