@@ -21,8 +21,9 @@ The strategies
 
 ``omniscient``
     Knows the terrain: walks `Terrain.shortest_path` to each goal. Its "explore" walks to random
-    free points (drawn from the forager's generator). Its return length is the true optimum: the
-    upper bound of the comparison.
+    free points (drawn from the forager's generator). Its return length is the true optimum, the
+    bound of every strategy's return; it knows the obstacles but not the food, so it bounds
+    neither the time to find food nor food per distance.
 ``random``
     A correlated random walk of free steps, in straight legs: each leg lasts a geometric number
     of steps (mean ``mean_leg``), then the heading turns by a normal draw (``turn_sd``); a
@@ -282,7 +283,8 @@ class _Walker:
 
 
 class OmniscientStrategy(_Walker):
-    """Knows the terrain: true shortest paths to every goal (the upper bound of efficiency)."""
+    """Knows the terrain: true shortest paths to every goal (the bound of the return, not of food
+    per distance: it does not know where the food is)."""
 
     name = "omniscient"
 
