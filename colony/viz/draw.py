@@ -39,7 +39,7 @@ import matplotlib.colors as mcolors
 import numpy as np
 from matplotlib.artist import Artist
 from matplotlib.axes import Axes
-from matplotlib.collections import LineCollection, PatchCollection
+from matplotlib.collections import LineCollection, PatchCollection, PathCollection
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle
@@ -79,6 +79,7 @@ __all__ = [
     "draw_link_graph",
     "draw_memory",
     "draw_model",
+    "draw_nest",
     "draw_patches",
     "draw_path",
     "draw_route",
@@ -89,12 +90,14 @@ __all__ = [
     "figure_bytes",
     "figure_rgba",
     "find_forager",
+    "forager_colors",
     "model_figure",
     "model_title",
     "pending_links",
     "planned_route",
     "terrain_figure",
     "tiles_figure",
+    "trail_lines",
 ]
 
 OBSTACLE_COLOR = "#5b6770"
@@ -657,7 +660,7 @@ def tiles_figure(
 
 def draw_patches(
     ax: Axes, patches: Iterable[tuple[float, float, int, int]], *, scale: float | None = None
-) -> None:
+) -> tuple[PathCollection | None, PathCollection | None]:
     """Draw food patches sized by the food left.
 
     Each patch is a thin ring whose area stands for its initial quantity, holding a disc whose
@@ -667,15 +670,18 @@ def draw_patches(
         ax: The axes.
         patches: ``(x, y, initial, remaining)`` of each patch.
         scale: Size factor of the markers (default: from the axes' size).
+
+    Returns:
+        The rings and the discs (None where there is none), for a caller that moves them.
     """
     arr = np.asarray(list(patches), dtype=np.float64).reshape(-1, 4)
     if len(arr) == 0:
-        return
+        return None, None
     k = _scale(ax) if scale is None else scale
     initial = np.maximum(arr[:, 2], 1.0)
     ring = k * k * (50.0 + 220.0 * initial / float(initial.max()))
     left = ring * np.clip(arr[:, 3] / initial, 0.0, 1.0)
-    ax.scatter(
+    rings = ax.scatter(
         arr[:, 0],
         arr[:, 1],
         s=ring,
@@ -685,15 +691,17 @@ def draw_patches(
         zorder=4,
     )
     some = arr[:, 3] > 0
-    if some.any():
-        ax.scatter(
-            arr[some, 0],
-            arr[some, 1],
-            s=left[some],
-            color=FOOD_COLOR,
-            linewidths=0,
-            zorder=4.1,
-        )
+    if not some.any():
+        return rings, None
+    discs = ax.scatter(
+        arr[some, 0],
+        arr[some, 1],
+        s=left[some],
+        color=FOOD_COLOR,
+        linewidths=0,
+        zorder=4.1,
+    )
+    return rings, discs
 
 
 def find_forager(model: ColonyModel, forager: int | Forager) -> Forager:
@@ -713,13 +721,50 @@ def find_forager(model: ColonyModel, forager: int | Forager) -> Forager:
     raise ValueError(f"forager: no forager with id {int(forager)} (ids {min(ids)}..{max(ids)})")
 
 
+def forager_colors(model: ColonyModel) -> np.ndarray:
+    """``(n, 4)`` RGBA of each forager's state (`FORAGER_STATE_COLORS`), in forager order."""
+    return np.array([mcolors.to_rgba(FORAGER_STATE_COLORS[f.state]) for f in model.foragers])
+
+
+def trail_lines(
+    tracks: np.ndarray, colors: np.ndarray, trails: int | None
+) -> tuple[list[np.ndarray], list[tuple[float, ...]]]:
+    """The fading trails: polylines and their RGBA (`draw_foragers`' trail collection).
+
+    Args:
+        tracks: ``(steps + 1, n, 2)`` positions (the model's ``trajectories``).
+        colors: ``(n, 4)`` each forager's colour (`forager_colors`).
+        trails: How many of the last steps each trail shows (None: all; 0: none).
+
+    Returns:
+        The lines and colours; both empty when there is no trail to draw.
+    """
+    lines: list[np.ndarray] = []
+    rgba: list[tuple[float, ...]] = []
+    if trails == 0 or tracks.shape[0] <= 1:
+        return lines, rgba
+    tail = tracks if trails is None else tracks[-(int(trails) + 1) :]
+    n = tail.shape[0] - 1
+    # The fade is drawn in a few pieces per trail (one polyline each), old and faint to
+    # recent and strong: one path per piece, not per step, keeps a frame cheap.
+    pieces = min(n, _TRAIL_PIECES)
+    cuts = np.linspace(0, n, pieces + 1).round().astype(np.int64)
+    for j in range(pieces):
+        alpha = 0.15 + 0.6 * (j + 1) / pieces
+        chunk = tail[cuts[j] : cuts[j + 1] + 1]
+        for i in range(chunk.shape[1]):
+            lines.append(chunk[:, i])
+            rgba.append((*colors[i, :3], alpha))
+    return lines, rgba
+
+
 def draw_foragers(
     ax: Axes,
     model: ColonyModel,
     *,
     trails: int | None = 60,
     scale: float | None = None,
-) -> None:
+) -> tuple[LineCollection | None, PathCollection]:
     """Draw the foragers coloured by state (`FORAGER_STATE_COLORS`), with fading trails.
 
     Args:
@@ -728,37 +773,27 @@ def draw_foragers(
         trails: How many of the last steps each trail shows: None the whole run, 0 no trail.
             A trail is drawn in its forager's current state colour, fading towards its old end.
         scale: Size factor of markers and lines (default: from the axes' size).
+
+    Returns:
+        The trails (None when there are none yet) and the dots, for a caller that moves them.
     """
     k = _scale(ax) if scale is None else scale
     tracks = model.trajectories
-    colors = np.array([mcolors.to_rgba(FORAGER_STATE_COLORS[f.state]) for f in model.foragers])
-    if trails != 0 and tracks.shape[0] > 1:
-        tail = tracks if trails is None else tracks[-(int(trails) + 1) :]
-        n = tail.shape[0] - 1
-        # The fade is drawn in a few pieces per trail (one polyline each), old and faint to
-        # recent and strong: one path per piece, not per step, keeps a frame cheap.
-        pieces = min(n, _TRAIL_PIECES)
-        cuts = np.linspace(0, n, pieces + 1).round().astype(np.int64)
-        lines, rgba = [], []
-        for j in range(pieces):
-            alpha = 0.15 + 0.6 * (j + 1) / pieces
-            chunk = tail[cuts[j] : cuts[j + 1] + 1]
-            for i in range(chunk.shape[1]):
-                lines.append(chunk[:, i])
-                rgba.append((*colors[i, :3], alpha))
-        ax.add_collection(
-            LineCollection(
-                lines,
-                colors=rgba,
-                linewidths=1.1 * k,
-                zorder=3,
-                capstyle="round",
-                joinstyle="round",
-            ),
-            autolim=False,
+    colors = forager_colors(model)
+    lines, rgba = trail_lines(tracks, colors, trails)
+    collection = None
+    if lines:
+        collection = LineCollection(
+            lines,
+            colors=rgba,
+            linewidths=1.1 * k,
+            zorder=3,
+            capstyle="round",
+            joinstyle="round",
         )
+        ax.add_collection(collection, autolim=False)
     pos = tracks[-1]
-    ax.scatter(
+    dots = ax.scatter(
         pos[:, 0],
         pos[:, 1],
         s=26.0 * k * k,
@@ -767,10 +802,13 @@ def draw_foragers(
         linewidths=0.45 * k,
         zorder=8,
     )
+    return collection, dots
 
 
-def _draw_nest(ax: Axes, nest: Any, k: float) -> None:
-    ax.scatter(
+def draw_nest(ax: Axes, nest: Any, *, scale: float | None = None) -> PathCollection:
+    """Draw the nest, a star above the foragers (many stand on it); returns its artist."""
+    k = _scale(ax) if scale is None else scale
+    return ax.scatter(
         [nest[0]],
         [nest[1]],
         s=190 * k * k,
@@ -1158,7 +1196,7 @@ def draw_model(
         draw_forager(ax, chosen, scale=k)
     patches = [(p.position[0], p.position[1], p.initial, p.quantity) for p in model.food.patches]
     draw_patches(ax, patches, scale=k)
-    _draw_nest(ax, model.nest, k)
+    draw_nest(ax, model.nest, scale=k)
     draw_foragers(ax, model, trails=trails, scale=k)
     if window is not None:
         ax.set_xlim(window[0], window[2])

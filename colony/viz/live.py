@@ -43,6 +43,8 @@ __all__ = [
 
 # A zoomed map shows this many view radii on each side of the forager.
 ZOOM_VIEW_RADII = 4.0
+# Steps of trail per forager (as ``model_figure``'s default).
+TRAILS = 60
 # JPEG quality of a frame: flat colours stay within a few levels of the drawing's own.
 JPEG_QUALITY = 90
 
@@ -104,6 +106,7 @@ class LiveMap:
         self._background = self._canvas.copy_from_bbox(self._fig.bbox)
         # A zoomed figure is square: its own figure, made when first needed.
         self._zoom: tuple[Figure, FigureCanvasAgg] | None = None
+        self._movers: _Movers | None = None
         self.window = self._full
 
     @property
@@ -140,6 +143,8 @@ class LiveMap:
             fig, canvas, ax = self._fig, self._canvas, self._ax
             for artist in self._terrain:  # drawn again, lighter, over the explored area
                 artist.set_visible(False)
+            if self._movers is not None:  # drawn again by draw_model
+                self._movers.set_visible(False)
             added = draw.draw_model(ax, model, forager=forager)
         try:
             canvas.draw()
@@ -149,18 +154,19 @@ class LiveMap:
                 artist.remove()
             for artist in self._terrain:
                 artist.set_visible(True)
+            if self._movers is not None:
+                self._movers.set_visible(True)
 
     def _blitted(self, model: ColonyModel) -> bytes:
         canvas = self._canvas
         canvas.restore_region(self._background)
-        added = draw.draw_model(self._ax, model, terrain=False)
+        if self._movers is None or not self._movers.update(model):
+            if self._movers is not None:
+                self._movers.remove()
+            self._movers = _Movers(self._ax, model)
         renderer = canvas.get_renderer()
-        try:
-            for artist in sorted(added, key=lambda a: a.get_zorder()):
-                artist.draw(renderer)
-        finally:
-            for artist in added:
-                artist.remove()
+        for artist in self._movers.artists():
+            artist.draw(renderer)
         return _jpeg(canvas)
 
     def _zoomed(self) -> tuple[Figure, FigureCanvasAgg]:
@@ -189,6 +195,60 @@ class LiveMap:
     def units_per_pixel(self, width: float) -> float:
         """Terrain units per pixel of the image shown `width` pixels wide."""
         return (self.window[2] - self.window[0]) / max(float(width), 1.0)
+
+
+class _Movers:
+    """What moves on the map, drawn once by ``colony.viz.draw``'s own functions and then moved
+    from frame to frame (new positions, colours and sizes): making the artists again each
+    frame cost more than drawing them.
+
+    `update` returns False when the artists cannot show the model now (no trail drawn yet, or
+    a patch emptied): then new ones are made.
+    """
+
+    def __init__(self, ax, model: ColonyModel) -> None:
+        patches = _patches(model)
+        self.rings, self.discs = draw.draw_patches(ax, patches)
+        self.trails, self.dots = draw.draw_foragers(ax, model, trails=TRAILS)
+        self.nest = draw.draw_nest(ax, model.nest)
+        self._full = [int(q) > 0 for *_, q in patches]
+
+    def artists(self) -> list:
+        found = [self.rings, self.discs, self.trails, self.dots, self.nest]
+        return sorted((a for a in found if a is not None), key=lambda a: a.get_zorder())
+
+    def update(self, model: ColonyModel) -> bool:
+        colors = draw.forager_colors(model)
+        lines, rgba = draw.trail_lines(model.trajectories, colors, TRAILS)
+        if bool(lines) != (self.trails is not None):
+            return False
+        patches = np.asarray(_patches(model), dtype=np.float64).reshape(-1, 4)
+        some = patches[:, 3] > 0
+        if some.tolist() != self._full:
+            return False
+        if self.discs is not None:
+            ring = self.rings.get_sizes()
+            initial = np.maximum(patches[:, 2], 1.0)
+            left = ring * np.clip(patches[:, 3] / initial, 0.0, 1.0)
+            self.discs.set_sizes(left[some])
+        if self.trails is not None:
+            self.trails.set_segments(lines)
+            self.trails.set_color(rgba)
+        self.dots.set_offsets(model.trajectories[-1])
+        self.dots.set_facecolor(colors)
+        return True
+
+    def set_visible(self, visible: bool) -> None:
+        for artist in self.artists():
+            artist.set_visible(visible)
+
+    def remove(self) -> None:
+        for artist in self.artists():
+            artist.remove()
+
+
+def _patches(model: ColonyModel) -> list[tuple[float, float, int, int]]:
+    return [(p.position[0], p.position[1], p.initial, p.quantity) for p in model.food.patches]
 
 
 def _jpeg(canvas: FigureCanvasAgg) -> bytes:

@@ -1,9 +1,12 @@
 """The interactive page in a real browser: ``colony viz`` served on loopback, driven with
 Playwright in Debian's Chromium (never a downloaded browser build).
 
-One test, in the order a person would go: the page loads at step 0; Step advances the counter;
-the map shows the obstacles; Play runs and Pause stops it; picking a forager lays its memory over
-the map; the server stops on SIGTERM to its process group. Every wait is bounded.
+One test, in the order a person would go: the page loads at step 0, with no tab bar, its
+sliders showing their numbers and the seed a number field; Step advances the counter; the map
+shows the obstacles; Play runs at its default speed (at least `MIN_STEPS_PER_S` model steps and
+`MIN_FRAMES_PER_S` map frames a second, measured here) and Pause stops it; a click on a forager
+lays its memory over the map around it, and the map zooms to it; a changed seed says it waits
+for Reset, until Reset; the server stops on SIGTERM to its process group. Every wait is bounded.
 """
 
 from __future__ import annotations
@@ -25,7 +28,9 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from colony.viz.draw import OBSTACLE_COLOR
+from colony.community.agents import ForagerState
+from colony.viz.app import MAP_HEIGHT_PX
+from colony.viz.draw import CAPSULE_COLOR, FORAGER_STATE_COLORS, OBSTACLE_COLOR
 
 pytestmark = pytest.mark.slow
 
@@ -151,6 +156,54 @@ class _Server:
         return status if sig == signal.SIGTERM else None
 
 
+def _blend(color: str, alpha: float) -> str:
+    """`color` at `alpha` over white (a translucent fill on the white map)."""
+    rgb = np.array(mcolors.to_rgb(color))
+    return mcolors.to_hex(alpha * rgb + (1 - alpha) * np.ones(3))
+
+
+def _forager_pixel(png: bytes, color: str, tol: int = 25) -> tuple[int, int]:
+    """A pixel at the centre of a forager's dot of `color`: its 3 x 3 neighbourhood is all that
+    colour (a trail, a line a pixel wide and paler, has no such pixel)."""
+    rgb = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=np.int16)
+    target = np.array([round(255 * c) for c in mcolors.to_rgb(color)], dtype=np.int16)
+    mask = np.abs(rgb - target).max(axis=-1) <= tol
+    core = mask.copy()
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            core &= np.roll(np.roll(mask, dy, axis=0), dx, axis=1)
+    ys, xs = np.nonzero(core[2:-2, 2:-2])
+    assert len(xs), f"no forager dot of colour {color} on the map"
+    return int(xs[len(xs) // 2]) + 2, int(ys[len(ys) // 2]) + 2
+
+
+def _share_near(png: bytes, color: str, at: tuple[int, int], half: int, tol: int = 14) -> float:
+    """`_share_of` in the square of side 2 `half` around pixel `at`."""
+    rgb = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=np.int16)
+    x, y = at
+    box = rgb[max(0, y - half) : y + half, max(0, x - half) : x + half]
+    target = np.array([round(255 * c) for c in mcolors.to_rgb(color)], dtype=np.int16)
+    return float((np.abs(box - target).max(axis=-1) <= tol).mean())
+
+
+# Play, by default, on the quickstart scenario (20 foragers): issue 17's targets.
+MIN_STEPS_PER_S = 20.0
+MIN_FRAMES_PER_S = 5.0
+PLAY_WARM_UP_MS = 1500  # the page measures the model's step time before it strides
+PLAY_MEASURE_MS = 4000
+
+# Counts the map's redraws as the browser shows them: a new image source is a new frame.
+_COUNT_FRAMES = """() => {
+  window.__colonyFrames = 0;
+  let last = null;
+  window.__colonyTimer = setInterval(() => {
+    const img = document.querySelector('.colony-map img');
+    const src = img ? img.src : null;
+    if (src !== last) { window.__colonyFrames += 1; last = src; }
+  }, 10);
+}"""
+
+
 def test_page_steps_plays_and_shows_a_foragers_memory(tmp_path):
     if not Path(CHROMIUM).exists():
         pytest.fail(
@@ -188,9 +241,20 @@ def test_page_steps_plays_and_shows_a_foragers_memory(tmp_path):
                 page.goto(url, timeout=60_000)
                 counter = page.get_by_text(re.compile(r"^Step: \d+$"))
                 expect(counter).to_have_text("Step: 0", timeout=60_000)
+                expect(page.get_by_role("tab")).to_have_count(0)  # no "PAGE 0" tab bar
 
                 def steps() -> int:
                     return int(counter.inner_text().split(":")[1])
+
+                # Every slider shows its number; the seed is a number field.
+                expect(page.locator(".colony-label")).to_have_text(["Foragers", "View radius"])
+                values = page.locator(".colony-value")
+                expect(values).to_have_text(["20", "40"])
+                for i in range(2):
+                    expect(values.nth(i)).to_be_visible()
+                seed = page.get_by_label("Seed")
+                expect(seed).to_have_value("7")
+                expect(seed).to_be_editable()  # typed, not slid: any whole number 0 or more
 
                 # Step: one step.
                 step_button = page.get_by_role("button", name="Step", exact=True)
@@ -203,30 +267,58 @@ def test_page_steps_plays_and_shows_a_foragers_memory(tmp_path):
                 plain = shot(map_image)
                 assert _share_of(plain, OBSTACLE_COLOR) > 0.05
 
-                # Play runs the model; Pause stops it.
+                # Play runs the model at its default speed; Pause stops it.
+                page.evaluate(_COUNT_FRAMES)
                 page.get_by_role("button", name="▶").click()
-                expect(counter).to_have_text(re.compile(r"^Step: ([4-9]|\d{2,})$"))
+                page.wait_for_timeout(PLAY_WARM_UP_MS)
+                s0, f0, t0 = steps(), page.evaluate("window.__colonyFrames"), time.monotonic()
+                page.wait_for_timeout(PLAY_MEASURE_MS)
+                s1, f1, t1 = steps(), page.evaluate("window.__colonyFrames"), time.monotonic()
                 page.get_by_role("button", name="❚❚").click()
+                step_rate, frame_rate = (s1 - s0) / (t1 - t0), (f1 - f0) / (t1 - t0)
+                print(f"Play: {step_rate:.1f} model steps/s, {frame_rate:.1f} map frames/s")
+                assert step_rate >= MIN_STEPS_PER_S, f"Play ran {step_rate:.1f} steps/s"
+                assert frame_rate >= MIN_FRAMES_PER_S, f"the map redrew {frame_rate:.1f}/s"
                 expect(step_button).to_be_enabled()  # disabled while playing
-                paused_at = settled(steps)  # a step under way when Pause came may still land
-                assert paused_at >= 4
-                page.wait_for_timeout(1500)
+                paused_at = settled(steps)  # a frame under way when Pause came may still land
+                page.wait_for_timeout(1000)
                 assert steps() == paused_at
 
-                # Picking a forager lays its memory over the map.
+                # A click on a forager picks it and lays its memory over the map around it.
                 before = shot(map_image)
-                page.locator(".colony-panel .v-select").click()
-                page.get_by_role("option", name="3", exact=True).click()
-                expect(page.locator(".colony-panel")).to_contain_text("explored area")
-                expect(page.locator(".colony-panel")).to_contain_text("Forager 3")
+                at = _forager_pixel(before, FORAGER_STATE_COLORS[ForagerState.EXPLORE])
+                map_image.click(position={"x": at[0], "y": at[1]})
+                panel = page.locator(".colony-panel")
+                expect(panel).to_contain_text(re.compile(r"Forager \d+"))
+                expect(panel).to_contain_text("explored area")
+                explored = _blend(CAPSULE_COLOR, 0.4)
+                assert _share_near(before, explored, at, 40) < 0.02
                 deadline = time.monotonic() + UI_TIMEOUT_MS / 1000
                 while True:
                     after = shot(map_image)
-                    if _changed_share(before, after) > 0.01 or time.monotonic() > deadline:
+                    if _share_near(after, explored, at, 40) > 0.1 or time.monotonic() > deadline:
                         break
                     page.wait_for_timeout(200)
-                assert _changed_share(before, after) > 0.01
+                assert _share_near(after, explored, at, 40) > 0.1
                 assert steps() == paused_at  # the map changed, the model did not
+
+                # Zoom to it: a square map around the forager, its memory larger.
+                page.get_by_label("Zoom to it").check()
+                expect(map_image).to_have_attribute("width", str(MAP_HEIGHT_PX))
+                expect(map_image).to_have_attribute("height", str(MAP_HEIGHT_PX))
+                zoomed = shot(map_image)
+                assert _share_of(zoomed, explored, tol=14) > _share_of(after, explored, tol=14)
+
+                # A change of a control says it waits for Reset, until Reset.
+                pending = page.locator(".colony-pending")
+                expect(pending).to_have_count(0)
+                seed.fill("8")
+                expect(pending).to_contain_text("Seed")
+                expect(pending).to_contain_text("Reset")
+                page.get_by_role("button", name="Reset").click()
+                expect(pending).to_have_count(0)
+                expect(counter).to_have_text("Step: 0")
+                expect(panel).to_contain_text("seed 8")
             finally:
                 browser.close()
     finally:
