@@ -659,7 +659,13 @@ def chart_svgs(model: ColonyModel) -> list[str]:
     ]
     total = model.food.initial + model.food.regrown
     return [
-        line_chart("Foragers by state", states, y_max=float(model.n_foragers)),
+        # The states' colours are the map's legend's, beside the map: no legend of its own.
+        line_chart(
+            "Foragers by state (colours as in the legend)",
+            states,
+            y_max=float(model.n_foragers),
+            legend=False,
+        ),
         line_chart(
             f"Food delivered (of {total})",
             [Series("food delivered", FOOD_COLOR, cols["food_delivered"])],

@@ -21,7 +21,7 @@ from matplotlib.ticker import MaxNLocator
 
 __all__ = ["MAX_POINTS", "MIN_STEPS", "Series", "line_chart"]
 
-MAX_POINTS = 400
+MAX_POINTS = 150
 MIN_STEPS = 10
 
 _W, _H = 360, 200  # the SVG's own coordinates; it scales to its box
