@@ -109,9 +109,11 @@ MAP_HEIGHT_PX = 520
 NO_FORAGER = "none"
 
 # Play: with "auto" steps per frame, the model steps for about this long between two frames.
-# A frame (map, panel, charts, sent to the browser) costs some tens of milliseconds: the map is
-# redrawn about ten times a second on an idle machine, and at least five under load.
-STEP_BUDGET_S = 0.04
+# A frame (map, panel, charts, sent to the browser) costs the server 50 ms on a quiet machine
+# and 100-200 ms on a busy one: the map is redrawn about eight times a second on the first, three
+# to five on the second, and the model keeps most of its speed on the first, 20-30 steps a
+# second on quickstart on the second.
+STEP_BUDGET_S = 0.07
 MAX_STEPS_PER_FRAME = 100
 STEP_TIMES_KEPT = 30
 STEPS_PER_FRAME = ("auto", "1", "2", "5", "10", "20", "50")

@@ -319,7 +319,7 @@ def test_page_steps_plays_and_shows_a_foragers_memory(tmp_path):
                 seed.fill("8")
                 expect(pending).to_contain_text("Seed")
                 expect(pending).to_contain_text("Reset")
-                page.get_by_role("button", name="Reset").click()
+                page.get_by_role("button", name="Reset", exact=True).click()
                 expect(pending).to_have_count(0)
                 expect(counter).to_have_text("Step: 0")
                 expect(panel).to_contain_text("seed 8")
