@@ -202,8 +202,8 @@ class _Movers:
     from frame to frame (new positions, colours and sizes): making the artists again each
     frame cost more than drawing them.
 
-    `update` returns False when the artists cannot show the model now (no trail drawn yet, or
-    a patch emptied): then new ones are made.
+    `update` returns False when the artists cannot show the model now (no trail drawn yet, a
+    patch emptied, or another model's patches): then new ones are made.
     """
 
     def __init__(self, ax, model: ColonyModel) -> None:
@@ -212,6 +212,7 @@ class _Movers:
         self.trails, self.dots = draw.draw_foragers(ax, model, trails=TRAILS)
         self.nest = draw.draw_nest(ax, model.nest)
         self._full = [int(q) > 0 for *_, q in patches]
+        self._patches = np.asarray(patches, dtype=np.float64).reshape(-1, 4)[:, :3]
 
     def artists(self) -> list:
         found = [self.rings, self.discs, self.trails, self.dots, self.nest]
@@ -224,8 +225,8 @@ class _Movers:
             return False
         patches = np.asarray(_patches(model), dtype=np.float64).reshape(-1, 4)
         some = patches[:, 3] > 0
-        if some.tolist() != self._full:
-            return False
+        if some.tolist() != self._full or not np.array_equal(patches[:, :3], self._patches):
+            return False  # a patch emptied, or other patches (another model's)
         if self.discs is not None:
             ring = self.rings.get_sizes()
             initial = np.maximum(patches[:, 2], 1.0)

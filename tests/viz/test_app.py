@@ -159,15 +159,28 @@ def _full_redraw(model, size_px: tuple[int, int]) -> np.ndarray:
 def test_a_blitted_frame_is_the_map_drawn_from_scratch(stepped):
     live = LiveMap(stepped, app.MAP_HEIGHT_PX)
     assert live.size[1] == app.MAP_HEIGHT_PX
-    first = _image(live.frame())
-    other = app.PageModel(**{**app.initial_values(app.model_params(*_quick())), "seed": 3})
-    live.frame(other)  # another model's foragers on the same terrain, drawn and cleared
-    got = _image(live.frame())
-    want = _full_redraw(stepped, live.size)
-    assert got.shape == want.shape
-    # JPEG moves a flat colour by a few levels and blurs edges: compare what most pixels say.
-    assert np.mean(np.abs(got - want).max(axis=-1) <= 24) > 0.99
-    assert np.mean(np.abs(got - first).max(axis=-1) <= 24) > 0.99  # nothing left behind
+    first = _image(live.frame())  # the moving parts are made here ...
+    # The same world 12 steps in, with trails of its own: its frame moves the same artists.
+    other = app.PageModel(**app.initial_values(app.model_params(*_quick())))
+    for _ in range(12):
+        other.step()
+
+    def alike(a: np.ndarray, b: np.ndarray) -> float:
+        """Pixels that agree: JPEG moves a flat colour by a few levels and blurs edges."""
+        assert a.shape == b.shape
+        return float(np.mean(np.abs(a - b).max(axis=-1) <= 48))
+
+    # ... and moved to the other model's foragers, then back.
+    for model in (other, stepped):
+        got = _image(live.frame(model))
+        assert alike(got, _full_redraw(model, live.size)) > 0.9995
+    assert alike(got, first) > 0.9995  # nothing left behind
+    assert alike(first, _image(live.frame(other))) < 0.999  # and the two do differ
+    # Another seed puts the food elsewhere: the patches are drawn again, where they are now.
+    reseeded = app.PageModel(**{**app.initial_values(app.model_params(*_quick())), "seed": 3})
+    for _ in range(5):
+        reseeded.step()
+    assert alike(_image(live.frame(reseeded)), _full_redraw(reseeded, live.size)) > 0.9995
 
 
 def _quick():
