@@ -39,8 +39,9 @@ SCENARIO_ENV = "COLONY_SCENARIO"
 DEFAULT_SCENARIO = Path(__file__).resolve().parents[2] / "scenarios" / "quickstart.toml"
 
 DESCRIPTION = (
-    "Start the interactive page of a scenario (Mesa's SolaraViz: step, play, the controls, the "
-    "map with any forager's memory, food and coverage over time) on localhost, and print its "
+    "Start the interactive page of a scenario (Mesa's Step, Play and Reset; the controls; the "
+    "map, where a click on a forager shows its memory; foragers by state, food and coverage "
+    "over time) on localhost, and print its "
     "address once it is up. Ctrl-C stops it. The scenario is checked first: a bad one exits "
     "with status 2, one line per problem naming the field."
 )
