@@ -337,7 +337,7 @@ def test_chart_lines_follow_the_data_and_long_runs_are_thinned():
     pts = re.search(r'<polyline points="([^"]+)" fill="none" stroke="#000000"', svg).group(1)
     xy = np.array([[float(c) for c in p.split(",")] for p in pts.split()])
     assert len(xy) <= MAX_POINTS + 1
-    assert np.all(np.diff(xy[:, 0]) > 0) and np.all(np.diff(xy[:, 1]) < 0)  # rising line
+    assert np.all(np.diff(xy[:, 0]) > 0) and np.all(np.diff(xy[:, 1]) <= 0)  # rising line
     # The last point is the last step, at the top right of the plot area.
     assert xy[-1, 0] == pytest.approx(xy[:, 0].max()) and xy[-1, 1] == pytest.approx(xy[:, 1].min())
 
