@@ -607,7 +607,8 @@ def ColonyPanel(
     total = model.food.initial + model.food.regrown
     ratio = model.mean_return_ratio
     lines = [
-        f"**Step {model.steps}** (at most {model.max_steps})",
+        f"**Step {model.steps}**"
+        + ("" if model.max_steps is None else f" (at most {model.max_steps})"),
         f"Food delivered: **{model.food_delivered}** of {total} "
         f"({model.food_carried} carried, {model.food.remaining} on the patches)",
         f"Trips: {len(model.trips)}; mean return ratio: "
