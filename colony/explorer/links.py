@@ -340,7 +340,8 @@ def cut_point(terrain: Any, edge: int, position: Any) -> tuple[float, float]:
 
 
 class _CapsuleGrid:
-    """A coarse uniform grid listing, per cell, the explorer's capsules whose box meets it.
+    """A coarse uniform grid listing, per cell, the explorer's distinct capsules whose box meets
+    it.
 
     Test (b) needs the capsules a segment can meet. A capsule meeting the segment meets it at a
     point of some cell the segment passes through, and it is listed in that cell, so the
@@ -349,6 +350,16 @@ class _CapsuleGrid:
     latest run (``head``), each run ``[lo, hi]`` pointing at the cell's previous one (``nxt``);
     a capsule extends its cell's latest run when that run ends at the capsule before it. Cells
     are three view radii wide (at least 1/128 of the terrain): about one run per capsule.
+
+    **Repeats are not listed.** A capsule whose row ``(ax, ay, bx, by, r)`` is bit for bit one
+    listed before is left out (`is_repeat`): a forager that walks the same planned legs again
+    and again (to a patch and home) makes the same capsules again, and listing them made every
+    walk of a cell cost what the forager had walked, not what is near (issue 21: step cost 1.2
+    -> 4.3 ms over 40,000 steps). Leaving them out changes no answer: a repeat gives any
+    segment the same interval (`_pair` of the same numbers), and the union of intervals does
+    not change when one is added twice; a trail node is first met at a capsule end that is no
+    repeat (a repeat's ends are nodes already). Per distinct capsule its row's bytes are kept
+    (a dict), so that memory grows with the distinct capsules, not with the walk.
     """
 
     def __init__(self, width: float, height: float, radius: float) -> None:
@@ -363,15 +374,52 @@ class _CapsuleGrid:
         self.hi = np.zeros(16, dtype=np.int32)
         self.nxt = np.zeros(16, dtype=np.int32)
         self.n_runs = 0
-        self.n = 0  # capsules indexed
+        self.n = 0  # capsules looked at (listed, or repeats)
+        self._rows: dict[bytes, int] = {}  # a listed capsule's row bytes -> its id
+        self._repeats = array("q")  # the ids of the repeats, ascending
         self._args: tuple[Any, ...] | None = None
+
+    @property
+    def n_listed(self) -> int:
+        """Number of distinct capsules listed."""
+        return len(self._rows)
+
+    def is_repeat(self, k: int) -> bool:
+        """Whether capsule ``k`` (looked at already) repeats one listed before."""
+        i = bisect.bisect_left(self._repeats, k)
+        return i < len(self._repeats) and self._repeats[i] == k
+
+    def repeats(self) -> np.ndarray:
+        """The ids of the repeats, ascending (a copy)."""
+        return np.array(self._repeats, dtype=np.int64)
+
+    def listed(self, k0: int, k1: int) -> np.ndarray:
+        """The listed (not repeated) capsule ids of ``k0 .. k1 - 1``, ascending."""
+        ids = np.arange(k0, k1, dtype=np.int64)
+        if self._repeats and k0 < k1:
+            rep = np.frombuffer(self._repeats, np.int64)
+            lo, hi = np.searchsorted(rep, (k0, k1))
+            if hi > lo:
+                ids = np.setdiff1d(ids, rep[lo:hi], assume_unique=True)
+        return ids
 
     def add(self, caps: np.ndarray) -> None:
         """Index the capsules from ``self.n`` on (capsules are append-only)."""
         if len(caps) <= self.n:
             return
+        rows, fresh = self._rows, []
+        data = np.ascontiguousarray(caps[self.n :], dtype=np.float64)
+        for k, key in enumerate(
+            (data[i].tobytes() for i in range(len(data))), start=self.n
+        ):  # bit for bit: -0.0 and 0.0 are told apart
+            if key in rows:
+                self._repeats.append(k)
+            else:
+                rows[key] = k
+                fresh.append(k)
+        ids = np.array(fresh, dtype=np.int64)
         args = (self.ncols, self.nrows, self.cw, self.ch, self.pad)
-        need = self.n_runs + int(_count_cells(caps, self.n, len(caps), *args))
+        need = self.n_runs + int(_count_cells(caps, ids, *args))
         if need > self.lo.shape[0]:  # grown here, so that numpy owns (and counts) the arrays
             cap = max(need, int(self.lo.shape[0] * _GROW) + 16)
             for name in ("lo", "hi", "nxt"):
@@ -380,9 +428,7 @@ class _CapsuleGrid:
                 new[: self.n_runs] = old[: self.n_runs]
                 setattr(self, name, new)
         self.n_runs = int(
-            _grid_add(
-                caps, self.n, len(caps), self.head, self.lo, self.hi, self.nxt, self.n_runs, *args
-            )
+            _grid_add(caps, ids, self.head, self.lo, self.hi, self.nxt, self.n_runs, *args)
         )
         self.n = len(caps)
         self._args = None
@@ -425,22 +471,24 @@ def _cell_box(caps, k, ncols, nrows, cw, ch, pad):  # pragma: no cover - compile
 
 
 @njit
-def _count_cells(caps, k0, k1, ncols, nrows, cw, ch, pad):  # pragma: no cover - compiled
-    """Cells of the boxes of capsules ``k0 .. k1 - 1`` (a bound on the runs they add)."""
+def _count_cells(caps, ids, ncols, nrows, cw, ch, pad):  # pragma: no cover - compiled
+    """Cells of the boxes of capsules ``ids`` (a bound on the runs they add)."""
     total = 0
-    for k in range(k0, k1):
-        c0, c1, r0, r1 = _cell_box(caps, k, ncols, nrows, cw, ch, pad)
+    for q in range(ids.shape[0]):
+        c0, c1, r0, r1 = _cell_box(caps, ids[q], ncols, nrows, cw, ch, pad)
         total += (c1 - c0 + 1) * (r1 - r0 + 1)
     return total
 
 
 @njit
 def _grid_add(
-    caps, k0, k1, head, lo, hi, nxt, n_runs, ncols, nrows, cw, ch, pad
+    caps, ids, head, lo, hi, nxt, n_runs, ncols, nrows, cw, ch, pad
 ):  # pragma: no cover - compiled
-    """`_CapsuleGrid.add`, compiled: list capsules ``k0 .. k1 - 1`` in the cells of their boxes
-    (the run arrays have room for one run per cell); returns the number of runs."""
-    for k in range(k0, k1):
+    """`_CapsuleGrid.add`, compiled: list capsules ``ids`` (ascending) in the cells of their
+    boxes (the run arrays have room for one run per cell); returns the number of runs. A run
+    holds consecutive ids only, so a repeat left out ends the runs it would have joined."""
+    for q in range(ids.shape[0]):
+        k = ids[q]
         c0, c1, r0, r1 = _cell_box(caps, k, ncols, nrows, cw, ch, pad)
         for row in range(r0, r1 + 1):
             for col in range(c0, c1 + 1):
@@ -758,7 +806,7 @@ def _find_covered(
     n_caps,
     oc,
     has_oc,
-    trig_lo,
+    trig,
     g,
     cstamp,
     tpn,
@@ -775,7 +823,11 @@ def _find_covered(
     """The pending candidates to test, and their test (b) (see the module docstring).
 
     Candidates: the pending pairs of the new vertices and new cut nodes, and every pending pair
-    whose segment meets a trigger capsule (closed ones ``trig_lo .. n_caps - 1``, and ``oc``).
+    whose segment meets a trigger capsule (the closed ones ``trig``: those closed since the last
+    call that repeat no capsule before them, see `_CapsuleGrid`; and ``oc``). A repeat is no
+    trigger: each pending pair is not covered by the capsules of the last call (or it would be a
+    link, or failed), a repeat adds nothing to them, and a pair meeting it met the capsule it
+    repeats, so its walk would answer "not covered" again.
     Vertex pairs come from the shared TPN segment grid (``tpn``, `PairIndex.kernel_args`; each
     listed once: ``ptake`` stamps those taken) where the live bits (``live``, ``(offsets,
     words, grid, pairs linked since)``, see `_live_pair`) are set: the entries of the pairs with
@@ -848,10 +900,10 @@ def _find_covered(
                 cspan[ncq] = 0
                 ncq += 1
     # The pending pairs each trigger capsule meets.
-    n_closed = n_caps - trig_lo
+    n_closed = trig.shape[0]
     for ti in range(n_closed + (1 if has_oc else 0)):
         if ti < n_closed:
-            c = trig_lo + ti
+            c = trig[ti]
             x0, y0, x1, y1, rr = caps[c, 0], caps[c, 1], caps[c, 2], caps[c, 3], caps[c, 4]
         else:
             x0, y0, x1, y1, rr = oc[0], oc[1], oc[2], oc[3], oc[4]
@@ -1492,6 +1544,7 @@ class LinkGraph:
         self._cap_flag = _Column(np.uint8)
         self._trail_ref = _Column(np.int32)  # 2 k + end
         self._tested_caps = 0
+        self._flag_repeats = array("q")  # repeated capsules holding a link (see `_caps_at`)
         self._grid: _CapsuleGrid | None = None
         self._seen_key: tuple[Any, ...] | None = None
         self.stats: dict[str, float] = {
@@ -1830,7 +1883,7 @@ class LinkGraph:
         if not (self._next_trail < node < self._n):
             return _NO_INT  # neither a trail node nor a vertex: no capsule ends there
         pi = self._pi
-        return _caps_at(
+        got = _caps_at(
             node,
             other,
             want,
@@ -1844,6 +1897,19 @@ class LinkGraph:
             pi.vy if pi is not None else _NO_FLOAT,
             grid.args(),
         )
+        # The grid lists no repeat (`_CapsuleGrid`); the few repeats that hold a link are here.
+        more = [
+            k
+            for k in self._flag_repeats
+            if self._cap_flag[k] & want
+            and (
+                (self._cap_a[k] == node and other in (_ANY, self._cap_b[k]))
+                or (self._cap_b[k] == node and other in (_ANY, self._cap_a[k]))
+            )
+        ]
+        if more:
+            got = np.union1d(got, np.array(more, dtype=np.int64))
+        return got
 
     @property
     def _vertex_at(self) -> _PointView:
@@ -2191,6 +2257,9 @@ class LinkGraph:
                 self._vflag[u] |= _IN_GRAPH
                 self._n_in_graph += 1
         if capsule is not None:
+            grid = self._grid
+            if grid is not None and grid.is_repeat(capsule):  # found by `_caps_at` apart
+                self._flag_repeats.append(capsule)
             row = self.memory.capsules[capsule].tolist()
             if (a < 0 or b < 0) and _implied(length, math.dist(row[0:2], row[2:4])):
                 self._cap_flag[capsule] = self._cap_flag[capsule] | _HELD | _UNVERIFIED
@@ -2300,7 +2369,7 @@ class LinkGraph:
             n_caps,
             _NO_CAPSULE if oc is None else oc,
             oc is not None,
-            min(self._tested_caps, n_caps),
+            grid.listed(min(self._tested_caps, n_caps), n_caps),
             grid.args(),
             _cap_stamp(n_caps),
             pi.kernel_args(),
