@@ -41,6 +41,7 @@ from colony.community.metrics import (
     food_per_distance,
     food_per_forager_step,
 )
+from colony.community.recorder import AgentRecords, Column, Track
 from colony.community.strategies import STRATEGIES, make_strategy
 from colony.terrain import Terrain, TerrainParams, generate_terrain
 from colony.terrain.shortest import DistanceField, distance_field
@@ -73,10 +74,16 @@ class ColonyDataCollector(mesa.DataCollector):
     attribute reporters per forager, each a chain of properties, every step): it takes the
     values from ``model._records()``, which computes the same values in one pass. The tests
     check that a plain `DataCollector` with the same reporters records the same.
+
+    What it records is kept compactly (`colony.community.recorder`, issue 21): ``model_vars``
+    holds a `Column` per reporter and ``_agent_records`` is an `AgentRecords` over the model's
+    trajectories, each read as Mesa's lists and dict are.
     """
 
     def __init__(self, model_reporters: dict[str, Any], agent_reporters: dict[str, Any]):
         super().__init__(model_reporters=model_reporters, agent_reporters=agent_reporters)
+        for name in self.model_reporters:
+            self.model_vars[name] = Column()
         self._columns = [self.model_vars[name] for name in self.model_reporters]
 
     def collect(self, model: ColonyModel) -> None:
@@ -84,7 +91,15 @@ class ColonyDataCollector(mesa.DataCollector):
         row, agents = model._records()
         for column, value in zip(self._columns, row, strict=True):
             column.append(value)
-        self._agent_records[model.steps] = agents
+        if not isinstance(self._agent_records, AgentRecords):
+            self._agent_records = AgentRecords(model._track, [r[1] for r in agents])
+        self._agent_records.add(model.steps, agents)
+
+    def nbytes(self) -> int:
+        """Bytes of what it recorded (the model columns and the agent records)."""
+        records = self._agent_records
+        held = records.nbytes() if isinstance(records, AgentRecords) else 0
+        return held + sum(c.nbytes() for c in self._columns)
 
 
 class ColonySetupError(ValueError):
@@ -308,10 +323,10 @@ class ColonyModel(mesa.Model):
         self.coverage_tracker = CoverageTracker(self.terrain)
         self._cov_rows = [0] * self.n_foragers
         self._cov_step = 0
-        # Every forager's position after every step, as plain tuples (an array per step costs
-        # more than the step's bookkeeping); `trajectories` turns them into one array when read.
-        self._positions: list[list[tuple[float, float]]] = [[f.xy for f in self.foragers]]
-        self._track = np.empty((0, self.n_foragers, 2))
+        # Every forager's position after every step, in float64 chunks (`Track`: 16 bytes per
+        # forager-step; the agent records' x and y are read from it too).
+        self._track = Track(self.n_foragers)
+        self._track.append([f.xy for f in self.foragers])
         self._update_coverage()
         self.datacollector = ColonyDataCollector(
             model_reporters={
@@ -372,7 +387,7 @@ class ColonyModel(mesa.Model):
             foragers[i].step()
         xys = [f.xy for f in foragers]
         self._share(xys)
-        self._positions.append(xys)
+        self._track.append(xys)
         if len(self.trips) > self._trips_seen:
             for trip in self.trips[self._trips_seen :]:
                 ratio = trip.return_ratio
@@ -435,7 +450,7 @@ class ColonyModel(mesa.Model):
                 self._cov_rows[i] = len(caps)
             else:
                 if track is None:
-                    track = np.array(self._positions[self._cov_step :], dtype=np.float64)
+                    track = self._track.array(self._cov_step)
                 pts = track[:, i]
                 if len(pts) == 1:
                     pts = np.concatenate([pts, pts])
@@ -535,11 +550,12 @@ class ColonyModel(mesa.Model):
     @property
     def trajectories(self) -> np.ndarray:
         """``(steps + 1, foragers, 2)`` every forager's position after every step (0: start)."""
-        done = len(self._track)
-        if done < len(self._positions):
-            new = np.array(self._positions[done:], dtype=np.float64)
-            self._track = np.concatenate([self._track, new.reshape(-1, self.n_foragers, 2)])
-        return self._track.copy()
+        return self._track.array()
+
+    @property
+    def records_nbytes(self) -> int:
+        """Bytes of what the run recorded: trajectories, model columns and agent records."""
+        return self._track.nbytes() + self.datacollector.nbytes()
 
     def geojson_features(self) -> list[dict[str, Any]]:
         """GeoJSON features of the nest and the patches, for `Terrain.to_geojson`."""
