@@ -18,6 +18,7 @@ from benchmarks import (
     colony_bench,
     explorer_bench,
     format_table,
+    long_run_bench,
     memory_bench,
     rows_section,
     targets_bench,
@@ -32,6 +33,7 @@ SECTIONS: dict[str, Callable[[bool], list[Table]]] = {
     "explorer": rows_section("Explorer (out/return ratios, cost per step)", explorer_bench.run),
     "colony": rows_section("Colony: cost per forager-step vs Mesa's Boids", colony_bench.run),
     "targets": targets_bench.targets_section,
+    "long-run": long_run_bench.long_run_section,
 }
 
 

@@ -13,6 +13,7 @@ import pytest
 import shapely
 
 from benchmarks import format_table
+from benchmarks import long_run_bench as lrb
 from benchmarks import profile as bench_profile
 from benchmarks import targets_bench as tb
 from colony.terrain import TerrainParams
@@ -124,3 +125,10 @@ def test_profile_tiny(capsys: pytest.CaptureFixture[str]) -> None:
     assert bench_profile.main(["--foragers", "2", "--steps", "3", "--top", "5"]) == 0
     out = capsys.readouterr().out
     assert "Top 5 by self time" in out and "Top 5 by total time" in out
+
+
+def test_long_run_target_tiny() -> None:
+    rows, details = lrb.measure_long_run(foragers=2, steps=30, boids=_tiny_clock(), chunk=3)
+    _check(rows, details)
+    assert rows[0].measure.startswith("step cost") and rows[1].measure.startswith("bytes")
+    assert any(d[0].startswith("cost per forager-step by tenth") for d in details)
