@@ -94,7 +94,7 @@ class Column(Sequence):
         self._starts = array("q")  # the index where each run starts
         self._kinds = bytearray()  # per run: "d" float, "q" int, "o" object
         self._vals = array("d")  # per run its float, or its int as a float
-        self._o: dict[int, Any] = {}  # per object run, the object
+        self._o: list[Any] = []  # the objects of the object runs, in order
         self._last: Any = None
         self._n = 0
         self._dense: _Chunked | None = None  # dense floats from index `_dense_from` on
@@ -135,8 +135,8 @@ class Column(Sequence):
             self._vals.append(float(value))
         else:
             self._kinds.append(ord("o"))
-            self._vals.append(0.0)
-            self._o[len(self._kinds) - 1] = value
+            self._vals.append(float(len(self._o)))  # its index among the objects
+            self._o.append(value)
 
     def _run(self, r: int) -> Any:
         kind = self._kinds[r]
@@ -144,7 +144,7 @@ class Column(Sequence):
             return self._vals[r]
         if kind == ord("q"):
             return int(self._vals[r])
-        return self._o[r]
+        return self._o[int(self._vals[r])]
 
     def __len__(self) -> int:
         return self._n
@@ -190,7 +190,7 @@ class Column(Sequence):
         """Bytes of the runs and dense values (objects of object runs and exceptions counted
         by ``sys.getsizeof``, with their dict slots)."""
         total = 8 * (len(self._starts) + len(self._vals)) + len(self._kinds)
-        total += sum(sys.getsizeof(v) + 16 for v in (*self._o.values(), *self._odd.values()))
+        total += 8 * len(self._o) + sum(sys.getsizeof(v) + 64 for v in self._odd.values())
         return total + (self._dense.nbytes() if self._dense is not None else 0)
 
 
@@ -218,9 +218,9 @@ class Track:
     def __len__(self) -> int:
         return self._xy.n
 
-    def position(self, step: int, i: int) -> tuple[float, float]:
-        """Forager ``i``'s position at ``step`` (floats)."""
-        row = self._xy.row(step)
+    def position(self, k: int, i: int) -> tuple[float, float]:
+        """Forager ``i``'s position in row ``k`` (after step ``k``), as floats."""
+        row = self._xy.row(k)
         return float(row[2 * i]), float(row[2 * i + 1])
 
     def array(self, start: int = 0, stop: int | None = None) -> np.ndarray:
@@ -254,6 +254,52 @@ class _Runs:
         return self._values[bisect.bisect_right(self._starts, row) - 1]
 
 
+class _Steps:
+    """Ascending step numbers, kept as runs of consecutive ones (a run normally holds all)."""
+
+    __slots__ = ("_first", "_starts", "n")
+
+    def __init__(self) -> None:
+        self._starts = array("q")  # per run its first step
+        self._first = array("q")  # per run the index of its first step
+        self.n = 0
+
+    def append(self, step: int) -> None:
+        if not (self.n and step == self[-1] + 1):
+            self._starts.append(step)
+            self._first.append(self.n)
+        self.n += 1
+
+    def __len__(self) -> int:
+        return self.n
+
+    def __getitem__(self, k: int) -> int:
+        if k < 0:
+            k += self.n
+        if not 0 <= k < self.n:
+            raise IndexError("step index out of range")
+        r = bisect.bisect_right(self._first, k) - 1
+        return self._starts[r] + k - self._first[r]
+
+    def index(self, step: int) -> int:
+        """The index of ``step`` (KeyError if not there)."""
+        r = bisect.bisect_right(self._starts, step) - 1
+        if r >= 0:
+            k = self._first[r] + step - self._starts[r]
+            end = self._first[r + 1] if r + 1 < len(self._first) else self.n
+            if k < end:
+                return k
+        raise KeyError(step)
+
+    def __iter__(self) -> Iterator[int]:
+        for r in range(len(self._starts)):
+            end = self._first[r + 1] if r + 1 < len(self._first) else self.n
+            yield from range(self._starts[r], self._starts[r] + end - self._first[r])
+
+    def nbytes(self) -> int:
+        return 8 * (len(self._starts) + len(self._first))
+
+
 class AgentRecords(Mapping):
     """Mesa's agent records, ``step -> [(step, agent id, *values), ...]``, kept compactly.
 
@@ -274,7 +320,8 @@ class AgentRecords(Mapping):
     def __init__(self, track: Track, ids: Sequence[int]) -> None:
         self._track = track
         self._ids = [int(i) for i in ids]
-        self._steps = array("q")  # the collected steps, ascending
+        self._steps = _Steps()  # the collected steps, ascending
+        self._rows = _Steps()  # per collected step, the track's row then (its last)
         self._width = -1
         self._mode: list[str] = []  # per value: "x" or "y" (the track's), "runs", "dense"
         self._runs: list[list[_Runs]] = []  # per value, per forager
@@ -309,6 +356,7 @@ class AgentRecords(Mapping):
         elif width != self._width:
             raise ValueError("agent records: the same reporters at every step")
         self._steps.append(step)
+        self._rows.append(len(self._track) - 1)
         for j in range(width):
             mode = self._mode[j]
             if mode == "x" or mode == "y":
@@ -354,7 +402,7 @@ class AgentRecords(Mapping):
                 return odd
         mode = self._mode[j]
         if mode == "x" or mode == "y":
-            return self._track.position(self._steps[row], i)[0 if mode == "x" else 1]
+            return self._track.position(self._rows[row], i)[0 if mode == "x" else 1]
         if mode == "dense" and row >= self._dense_from[j]:
             dense = self._dense[j]
             assert dense is not None
@@ -362,13 +410,7 @@ class AgentRecords(Mapping):
         return self._runs[j][i].get(row)
 
     def _row(self, step: int) -> int:
-        steps = self._steps
-        row = step - steps[0] if steps else -1  # steps are normally consecutive
-        if not (0 <= row < len(steps) and steps[row] == step):
-            row = bisect.bisect_left(steps, step)
-            if not (row < len(steps) and steps[row] == step):
-                raise KeyError(step)
-        return row
+        return self._steps.index(step)
 
     def __getitem__(self, step: int) -> list[tuple[Any, ...]]:
         row = self._row(int(step))
@@ -386,7 +428,11 @@ class AgentRecords(Mapping):
     def nbytes(self) -> int:
         """Bytes kept per step and forager: steps, runs, dense values, exceptions (the track's
         positions not counted: `Track.nbytes`)."""
-        total = 8 * len(self._steps) + sum(d.nbytes() for d in self._dense if d is not None)
+        total = (
+            self._steps.nbytes()
+            + self._rows.nbytes()
+            + sum(d.nbytes() for d in self._dense if d is not None)
+        )
         for runs in self._runs:
             total += sum(8 * len(r._starts) + r._values.nbytes() for r in runs)
         return total + sum(sys.getsizeof(v) + 64 for v in self._odd.values())

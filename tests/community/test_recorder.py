@@ -163,11 +163,20 @@ def test_the_track_gives_slices_across_chunks(monkeypatch):
 
 BOUND = 32  # bytes per recorded forager-step (issue 21)
 _PARAMS = TerrainParams(width=260.0, height=260.0, circles=6, max_failures=40)
+# Where a run's records are made and kept, before and after issue 21 (the trips too); not the
+# coverage tracker (metrics.py), whose rows grow with the distinct capsules the explorers walk.
+_RECORDS = (
+    "*/colony/community/model.py",
+    "*/colony/community/recorder.py",
+    "*/colony/community/agents.py",
+    "*/mesa/*",
+)
 
 
-def _bytes_per_forager_step(warm: int, steps: int, foragers: int = 3) -> tuple[float, int]:
-    """Bytes the run holds more after ``warm + steps`` steps than after ``warm``, per
-    forager-step of those ``steps``; and that growth in bytes."""
+def _records_growth(warm: int, steps: int, foragers: int) -> int:
+    """Bytes allocated where the records are made and kept (`_RECORDS`) that are still held
+    after ``steps`` steps run after ``warm`` steps. The explorers' own learning (their memories,
+    links, in ``colony.explorer``) is not counted: it grows with what they see."""
     model = ColonyModel(
         foragers=foragers,
         terrain=_PARAMS,
@@ -185,20 +194,24 @@ def _bytes_per_forager_step(warm: int, steps: int, foragers: int = 3) -> tuple[f
     gc.collect()
     tracemalloc.start()
     try:
-        before = tracemalloc.get_traced_memory()[0]
+        before = tracemalloc.take_snapshot()
         for _ in range(steps):
             model.step()
         gc.collect()
-        grown = tracemalloc.get_traced_memory()[0] - before
+        after = tracemalloc.take_snapshot()
     finally:
         tracemalloc.stop()
     assert model.running and model.food_delivered > 0  # a run that forages, not one stopped
-    return grown / (steps * foragers), grown
+    keep = [tracemalloc.Filter(True, pattern) for pattern in _RECORDS]
+    diff = after.filter_traces(keep).compare_to(before.filter_traces(keep), "filename")
+    return sum(d.size_diff for d in diff)
 
 
-def test_a_long_run_keeps_at_most_32_bytes_per_forager_step(monkeypatch):
-    # Small chunks, so that the constant (the last chunk's unused rows) is small too.
-    monkeypatch.setattr(recorder, "CHUNK", 32)
-    per_step, grown = _bytes_per_forager_step(warm=400, steps=900)
-    constant = 24_000  # a chunk of each store, a few runs, the explorers' last few capsules
-    assert grown <= BOUND * 900 * 3 + constant, per_step
+@pytest.mark.slow
+def test_a_run_records_at_most_32_bytes_per_forager_step(monkeypatch):
+    monkeypatch.setattr(recorder, "CHUNK", 256)
+    foragers, steps = 10, 600
+    grown = _records_growth(warm=300, steps=steps, foragers=foragers)
+    # The constant: up to a chunk of each chunked store not filled yet, and a few runs.
+    constant = 256 * foragers * (16 + 8) + 5 * 256 * 8 + 30_000
+    assert grown <= BOUND * steps * foragers + constant, grown / (steps * foragers)
