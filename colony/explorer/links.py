@@ -108,7 +108,10 @@ arrays, bytes and bits, with no Python object per link, candidate or trail node 
   capsule end where it first appeared (one int). Trail links and their lengths are implied by
   the capsules (the memory's, append-only);
 - the capsule grid (cells of three view radii): per cell the latest run of consecutive capsules
-  listed there (runs of ids, linked per cell), about one run per capsule;
+  listed there (runs of ids, linked per cell), about one run per capsule; a capsule that repeats
+  an earlier one bit for bit (a forager walking the same legs again) is not listed, so walks and
+  scans cost what is near, not what was walked (issue 21); per listed capsule its row's bytes
+  (to tell repeats), per repeat its id;
 - the live bits over the entries of the shared TPN segment grid (see above), only in the cells
   where some pair ever had both vertices seen (per grid cell an offset into the words, or -1):
   about 0.15 MiB at the budget's size;
