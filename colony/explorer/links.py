@@ -361,8 +361,9 @@ class _CapsuleGrid:
     -> 4.3 ms over 40,000 steps). Leaving them out changes no answer: a repeat gives any
     segment the same interval (`_pair` of the same numbers), and the union of intervals does
     not change when one is added twice; a trail node is first met at a capsule end that is no
-    repeat (a repeat's ends are nodes already). Per distinct capsule its row's bytes are kept
-    (a dict), so that memory grows with the distinct capsules, not with the walk.
+    repeat (a repeat's ends are nodes already). A repeat is found in
+    the grid itself (the capsules listed in the cell of its first spine end, compared bit for
+    bit), so nothing is kept per capsule but the ids of the repeats.
     """
 
     def __init__(self, width: float, height: float, radius: float) -> None:
@@ -378,14 +379,9 @@ class _CapsuleGrid:
         self.nxt = np.zeros(16, dtype=np.int32)
         self.n_runs = 0
         self.n = 0  # capsules looked at (listed, or repeats)
-        self._rows: dict[bytes, int] = {}  # a listed capsule's row bytes -> its id
+        self.n_listed = 0  # distinct capsules listed
         self._repeats = array("q")  # the ids of the repeats, ascending
         self._args: tuple[Any, ...] | None = None
-
-    @property
-    def n_listed(self) -> int:
-        """Number of distinct capsules listed."""
-        return len(self._rows)
 
     def is_repeat(self, k: int) -> bool:
         """Whether capsule ``k`` (looked at already) repeats one listed before."""
@@ -410,19 +406,9 @@ class _CapsuleGrid:
         """Index the capsules from ``self.n`` on (capsules are append-only)."""
         if len(caps) <= self.n:
             return
-        rows, fresh = self._rows, []
-        data = np.ascontiguousarray(caps[self.n :], dtype=np.float64)
-        for k, key in enumerate(
-            (data[i].tobytes() for i in range(len(data))), start=self.n
-        ):  # bit for bit: -0.0 and 0.0 are told apart
-            if key in rows:
-                self._repeats.append(k)
-            else:
-                rows[key] = k
-                fresh.append(k)
-        ids = np.array(fresh, dtype=np.int64)
+        data = np.ascontiguousarray(caps, dtype=np.float64)
         args = (self.ncols, self.nrows, self.cw, self.ch, self.pad)
-        need = self.n_runs + int(_count_cells(caps, ids, *args))
+        need = self.n_runs + int(_count_cells(data, self.n, len(data), *args))
         if need > self.lo.shape[0]:  # grown here, so that numpy owns (and counts) the arrays
             cap = max(need, int(self.lo.shape[0] * _GROW) + 16)
             for name in ("lo", "hi", "nxt"):
@@ -430,9 +416,25 @@ class _CapsuleGrid:
                 new = np.zeros(cap, dtype=np.int32)
                 new[: self.n_runs] = old[: self.n_runs]
                 setattr(self, name, new)
+        rep = np.zeros(len(data) - self.n, dtype=np.uint8)
         self.n_runs = int(
-            _grid_add(caps, ids, self.head, self.lo, self.hi, self.nxt, self.n_runs, *args)
+            _grid_add(
+                data,
+                data.view(np.int64),
+                self.n,
+                len(data),
+                rep,
+                self.head,
+                self.lo,
+                self.hi,
+                self.nxt,
+                self.n_runs,
+                *args,
+            )
         )
+        found = np.flatnonzero(rep) + self.n
+        self._repeats.extend(found.tolist())
+        self.n_listed += len(rep) - len(found)
         self.n = len(caps)
         self._args = None
         if self.lo.shape[0] > 2 * self.n_runs + 64:  # the bound was loose (many capsules at once)
@@ -474,24 +476,47 @@ def _cell_box(caps, k, ncols, nrows, cw, ch, pad):  # pragma: no cover - compile
 
 
 @njit
-def _count_cells(caps, ids, ncols, nrows, cw, ch, pad):  # pragma: no cover - compiled
-    """Cells of the boxes of capsules ``ids`` (a bound on the runs they add)."""
+def _count_cells(caps, k0, k1, ncols, nrows, cw, ch, pad):  # pragma: no cover - compiled
+    """Cells of the boxes of capsules ``k0 .. k1 - 1`` (a bound on the runs they add)."""
     total = 0
-    for q in range(ids.shape[0]):
-        c0, c1, r0, r1 = _cell_box(caps, ids[q], ncols, nrows, cw, ch, pad)
+    for k in range(k0, k1):
+        c0, c1, r0, r1 = _cell_box(caps, k, ncols, nrows, cw, ch, pad)
         total += (c1 - c0 + 1) * (r1 - r0 + 1)
     return total
 
 
 @njit
+def _repeat_of(bits, k, head, lo, hi, nxt, cell):  # pragma: no cover - compiled
+    """Whether capsule ``k``'s row is bit for bit that of one listed in ``cell``."""
+    r = head[cell]
+    while r >= 0:
+        for c in range(lo[r], hi[r] + 1):
+            if (
+                bits[c, 0] == bits[k, 0]
+                and bits[c, 1] == bits[k, 1]
+                and bits[c, 2] == bits[k, 2]
+                and bits[c, 3] == bits[k, 3]
+                and bits[c, 4] == bits[k, 4]
+            ):
+                return True
+        r = nxt[r]
+    return False
+
+
+@njit
 def _grid_add(
-    caps, ids, head, lo, hi, nxt, n_runs, ncols, nrows, cw, ch, pad
+    caps, bits, k0, k1, rep, head, lo, hi, nxt, n_runs, ncols, nrows, cw, ch, pad
 ):  # pragma: no cover - compiled
-    """`_CapsuleGrid.add`, compiled: list capsules ``ids`` (ascending) in the cells of their
-    boxes (the run arrays have room for one run per cell); returns the number of runs. A run
+    """`_CapsuleGrid.add`, compiled: list capsules ``k0 .. k1 - 1`` in the cells of their boxes
+    (the run arrays have room for one run per cell), except a repeat of one listed (``bits``:
+    the rows' bits). A listed capsule is listed in the cell of its first spine end, so its
+    repeat is found there; ``rep[k - k0]`` is set for it. Returns the number of runs. A run
     holds consecutive ids only, so a repeat left out ends the runs it would have joined."""
-    for q in range(ids.shape[0]):
-        k = ids[q]
+    for k in range(k0, k1):
+        start = _cell(caps[k, 1], ch, nrows) * ncols + _cell(caps[k, 0], cw, ncols)
+        if _repeat_of(bits, k, head, lo, hi, nxt, start):
+            rep[k - k0] = 1
+            continue
         c0, c1, r0, r1 = _cell_box(caps, k, ncols, nrows, cw, ch, pad)
         for row in range(r0, r1 + 1):
             for col in range(c0, c1 + 1):
