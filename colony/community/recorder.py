@@ -113,7 +113,7 @@ class Column(Sequence):
                 self._odd[self._n] = value
             self._n += 1
             return
-        if not (self._n and _same(self._last, value)):
+        if not (self._n and (value is self._last or _same(self._last, value))):
             self._new_run(value)
         self._last = value
         self._n += 1
@@ -333,20 +333,24 @@ class AgentRecords(Mapping):
 
     def add(self, step: int, records: Sequence[tuple[Any, ...]]) -> None:
         """Record the agent records of ``step`` (Mesa's tuples ``(step, id, *values)``), the
-        step after the last one added, once the track holds the positions of ``step``."""
-        ids, n = self._ids, len(self._ids)
-        if len(records) != n or [r[1] for r in records] != ids:
+        step after the last one added, once the track holds the positions of ``step``.
+
+        Per step a handful of C-level passes (``zip``, ``map``) over the foragers, not a Python
+        loop per forager and value: this runs every step.
+        """
+        n = len(self._ids)
+        cols = list(zip(*records, strict=True)) if n else []
+        if len(records) != n or (n and list(cols[1]) != self._ids):
             raise ValueError("agent records: one per forager, in forager order")
         if self._steps and step <= self._steps[-1]:
             raise ValueError(f"agent records: step {step} after step {self._steps[-1]}")
         row = len(self._steps)
-        width = len(records[0]) - 2 if n else 0
-        xys = self._track.last()
+        width = max(len(cols) - 2, 0)
+        track = list(zip(*self._track.last(), strict=True)) if n else [(), ()]
         if self._width < 0:
             self._width = width
             for j in range(width):
-                vals = [r[2 + j] for r in records]
-                same = j < 2 and all(v is xy[j] for v, xy in zip(vals, xys, strict=True))
+                same = j < 2 and all(map(_is, cols[2 + j], track[j]))
                 self._mode.append("xy"[j] if same else "runs")
                 self._runs.append([_Runs() for _ in range(n)] if not same else [])
                 self._last.append([self] * n)  # nothing is `self`: the first values are runs
@@ -358,19 +362,19 @@ class AgentRecords(Mapping):
         self._steps.append(step)
         self._rows.append(len(self._track) - 1)
         for j in range(width):
+            vals = cols[2 + j]
             mode = self._mode[j]
             if mode == "x" or mode == "y":
-                k = 0 if mode == "x" else 1
-                for i, (r, xy) in enumerate(zip(records, xys, strict=True)):
-                    v = r[2 + j]
-                    if v is not xy[k] and not _same(xy[k], v):
-                        self._odd[(row, j, i)] = v
+                there = track[0 if mode == "x" else 1]
+                if not all(map(_is, vals, there)):
+                    for i, (v, w) in enumerate(zip(vals, there, strict=True)):
+                        if v is not w and not _same(w, v):
+                            self._odd[(row, j, i)] = v
                 continue
-            vals = [r[2 + j] for r in records]
             if mode == "dense":
                 dense = self._dense[j]
                 assert dense is not None
-                if all(type(v) is float for v in vals):
+                if set(map(type, vals)) == {float}:
                     dense.append(vals)
                 else:
                     dense.append([v if type(v) is float else 0.0 for v in vals])
@@ -387,9 +391,7 @@ class AgentRecords(Mapping):
                         self._changes[j] += 1
                 self._last[j] = vals
             if (row + 1) % self._DENSE_AFTER == 0:  # changed at most forager-steps: dense
-                if 2 * self._changes[j] > self._DENSE_AFTER * n and all(
-                    type(v) is float for v in vals
-                ):
+                if 2 * self._changes[j] > self._DENSE_AFTER * n and set(map(type, vals)) == {float}:
                     self._mode[j] = "dense"
                     self._dense[j] = _Chunked(n)
                     self._dense_from[j] = row + 1
