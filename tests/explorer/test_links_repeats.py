@@ -17,14 +17,17 @@ the walk. Checked here, on walks back and forth between points of hypothesis ter
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from colony.explorer import Explorer, ExplorerStatus, LinkState
-from colony.explorer.links import coverage_of_segments
+from colony.explorer.links import LinkGraph, coverage_of_segments, link_graph
+from colony.explorer.memory import TerrainMemory
 from colony.terrain import generate_terrain
 from tests.explorer.test_links_compact import (
     PARAMS,
@@ -121,3 +124,37 @@ def test_a_shuttle_repeats_its_capsules_and_its_test_b_work_stays_flat():
     # Old: each round walked all repeats again, so the work grew with the rounds.
     assert late <= 1.25 * settled, work
     _check_definition(ex)
+
+
+@pytest.mark.slow
+@settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 10_000), every=st.integers(2, 9))
+def test_a_scripted_shuttle_with_rare_updates_gives_the_links_from_scratch(seed, every):
+    """A memory walked back and forth along the same polyline (its capsules repeat bit for bit),
+    its links updated only every ``every`` legs, so that closed capsules, repeats among them,
+    arrive between updates and are the triggers: the same links as one update at the end."""
+    terrain = generate_terrain(PARAMS, seed % 7)
+    rng = np.random.default_rng(seed)
+    pts = [np.array(_free_point(terrain, rng))]
+    for _ in range(6):
+        for _try in range(50):
+            q = pts[-1] + rng.normal(0, 40, 2)
+            if terrain.in_bounds(q) and terrain.is_free(pts[-1], q):
+                pts.append(q)
+                break
+    memory = TerrainMemory(terrain)
+    links = LinkGraph(memory)
+    legs = list(itertools.pairwise(pts))
+    route = (legs + [(b, a) for a, b in reversed(legs)]) * 3
+    for k, (a, b) in enumerate(route):
+        memory.record_position(a, 15.0)  # a turning point (the first starts the walk)
+        n = max(1, math.ceil(float(np.linalg.norm(b - a)) / 2.0))
+        for i in range(1, n + 1):
+            memory.update(a + (b - a) * i / n, 15.0)
+        if k % every == every - 1:
+            links.update()
+    links.update()
+    caps = np.ascontiguousarray(memory.capsules)
+    assert len({row.tobytes() for row in caps}) < len(caps)  # repeats arrived
+    incremental = set(map(frozenset, links.graph().edges()))
+    assert incremental == set(map(frozenset, link_graph(memory).edges()))
