@@ -6,7 +6,10 @@ One iteration (`Explorer.step`), as the paper lists it:
    step ends exactly on it: the goal is reached.
 2. The memory is updated from the current position (`TerrainMemory.update`).
 3. If the segment from the explorer to the goal crosses no known obstacle part, head straight for
-   the goal (the path manager is inactive).
+   the goal (the path manager is inactive). **(decided)** Not while the path manager pushes a
+   chain for a goal that may lie inside an obstacle (figure 15), unless the explorer is nearer to
+   the goal than wherever the straight way proved blocked during that push
+   (`PathManager.holds_straight`; why: the planner's module docstring).
 4. Otherwise the path manager (`colony.explorer.planner.PathManager`) gives the point to head for,
    planning if it was inactive or its path is no longer usable.
 
@@ -614,10 +617,10 @@ class Explorer:
         assert g is not None
         if math.dist(p, g) <= self.speed and self._free(p, g):
             return g  # step 1: this step ends on the goal
-        if not self._straight_blocked(p, g):
-            self.path_manager.deactivate()
-            return g
         pm = self.path_manager
+        if not self._straight_blocked(p, g) and not pm.holds_straight(p):
+            pm.deactivate()
+            return g
         before = pm.plans
         clock = time.perf_counter()
         got = pm.target(p)

@@ -69,9 +69,29 @@ If no memory node can link to the goal node (or none of those that can is reacha
 known obstacle part closest to the goal that the segment from the goal to the explorer crosses,
 and link both ends of that part's node chain to the goal. The explorer walks towards one end,
 *pushing* it forward (discovering the boundary beyond), until the chain closes into a whole
-obstacle ring. **(decided)** The end chosen first is kept for as long as the chain stays open
-(re-plans link only that end while it is reachable), so the explorer walks round the obstacle
-once and never swings between the two ends. Standing on the pushed end when it is a vertex, the
+obstacle ring. The paper picks the chain once and pushes it "until the chain closes"; what it
+leaves open is decided here so that the explorer walks round the obstacle once:
+
+- **(decided) The chain is kept.** The chain chosen first (remembered by a point on one of its
+  known stretches, which stays on it as it grows and merges) is pushed by every later plan for
+  the same goal, whatever the reason for planning, until its ring closes or neither end can be
+  reached; the normal goal links are not asked meanwhile (`PathManager.pushing`). Choosing
+  anew from the explorer's position would pick whichever chain the goal-explorer segment crosses
+  from there, often another piece of the same obstacle whose far end lies behind the explorer,
+  reached the long way round (the reproducer of issue 16 walked four perimeters so).
+- **(decided) The end chosen first is kept** (the nearer by known path) for as long as it can be
+  reached; re-plans link only that end, so the explorer never swings between the two ends.
+- **(decided) No darts while pushing.** Step 3 (head straight for a goal in straight sight) is
+  held back while a chain is pushed, unless the explorer is nearer to the goal than at every
+  point where, during this push, the straight way proved blocked (`PathManager.holds_straight`;
+  the leave rule of the Bug algorithms). From a bay of the obstacle the goal inside it is in
+  straight sight through the bay's unknown far wall, so without this the explorer darts across
+  the bay, learns a few units of that wall, comes back to push, and darts again (a fan of 17
+  darts in the reproducer). A free goal behind the obstacle still ends the push as soon as the
+  explorer, going round, is nearer to it than where it was blocked, and at the latest when the
+  ring closes (then it is only in the way, and the normal goal links are asked again).
+
+Standing on the pushed end when it is a vertex, the
 explorer cannot see the vertex's edge beyond (every sight line from a vertex grazes its edges),
 so the manager asks it to step on a little round the corner (`ROUND_CORNER`); an end that still
 does not move is dropped and the other end is used. When the chain is a closed ring: if the goal
@@ -85,8 +105,13 @@ obstacle; when it closes, no node links any more and the rule above finds the cl
 
 Bound: walking round an obstacle of perimeter ``L`` while pushing a chain end takes about
 ``(L + 2 pi R) / speed`` steps (the explorer stays within the view radius ``R`` of the boundary),
-plus the way to the obstacle; the tests check ``4 (L + d) / speed + 100`` steps, ``d`` the
-distance from the start to the obstacle.
+plus the way to the obstacle. Measured (tests/explorer/test_enclosed.py, 45 goals inside
+generated obstacles at ``R`` = 1.5, 5 and 20 times the speed): from the first figure-15 plan to
+the verdict the walk is at most ``1.25 L + 2 pi R``. Before figure 15 applies the goal links
+are the normal, optimistic ones, and there the explorer can still turn back along the boundary
+when edge following finds no successor, or go back to a chain end left in a bay it darted
+across; counted from the first contact with the obstacle, the walk exceeded ``1.25 L + 2 pi R``
+on 7 of those 45 goals at 1.5 times the speed and 3 at 5 times (at most 1.56 times it).
 
 Dijkstra: networkx on the link graph (measured on the benchmark's final link graphs, a few dozen
 to a few hundred nodes: ``bidirectional_dijkstra`` 0.04 ms per query against 0.2 ms for scipy's
@@ -342,6 +367,8 @@ class PathManager:
     _signature: tuple[int, ...] | None = None
     _stuck: set[int] = field(default_factory=set)
     _push_side: dict[tuple[int, ...], int] = field(default_factory=dict)
+    _pushed: tuple[int, float, int] | None = None
+    _hit: float = math.inf
     _closed: set[int] = field(default_factory=set)
     _bad_start: set[tuple[tuple[float, float], int]] = field(default_factory=set)
     _cornered: set[int] = field(default_factory=set)
@@ -363,6 +390,8 @@ class PathManager:
             self._no_goal_link = _NodeMarks(self.memory.n_vertices)
             self._stuck = set()
             self._push_side = {}
+            self._pushed = None
+            self._hit = math.inf
             self._closed = set()
             self._bad_start = set()
             self._cornered = set()
@@ -370,6 +399,22 @@ class PathManager:
         self.active = False
         self.plan = None
         self._cut = None
+
+    @property
+    def pushing(self) -> tuple[int, float, int] | None:
+        """The chain kept for figure 15, as ``(edge, t, side)`` (a point on one of its known
+        stretches, and the end pushed: ``0`` back, ``1`` front), or None when none is."""
+        return self._pushed
+
+    def holds_straight(self, position: Any) -> bool:
+        """Whether the manager keeps driving though the goal is in straight sight (figure 15).
+
+        True while a chain is being pushed and ``position`` is no nearer to the goal than every
+        point where, during this push, the straight way proved blocked.
+        """
+        if self._pushed is None or self.goal is None:
+            return False
+        return math.dist((float(position[0]), float(position[1])), self.goal) >= self._hit
 
     def deactivate(self) -> None:
         """The goal is in straight sight: the manager stops driving (its plan is kept)."""
@@ -389,6 +434,8 @@ class PathManager:
         reason: str | None = None
         if not self.active:
             self.active = True
+            if self._pushed is not None and self.goal is not None:
+                self._hit = min(self._hit, math.dist(p, self.goal))
             if self.plan is None or not self._resumable(p):
                 reason = "activated"
             else:
@@ -711,8 +758,17 @@ class PathManager:
             self._signature = self._structure()
         start = self.start_links(p)
         pushing: tuple[int, float, int] | None = None
-        goal_links = self._goal_links()
-        length, nodes = shortest_verified(self.links, start, goal_links)
+        length, nodes = math.inf, []
+        if self._pushed is not None:
+            # Committed to a chain (figure 15): push it on; the goal links are not asked.
+            got = self._push_committed(start)
+            if isinstance(got, _Verdict):
+                self.plan = None
+                return got
+            if got is not None:
+                length, nodes, pushing = got
+        if not nodes:
+            length, nodes = shortest_verified(self.links, start, self._goal_links())
         if not nodes:
             got = self._fig15(p, start)
             if isinstance(got, _Verdict):
@@ -778,8 +834,45 @@ class PathManager:
                 continue
             length, nodes, s = min(tried, key=lambda x: x[0])
             self._push_side[key] = s
+            self._pushed = (edge, t, s)
+            self._hit = math.dist(p, g)
             return length, nodes, (edge, t, s)
         return NO_ROUTE
+
+    def _push_committed(
+        self, start: dict[int, float]
+    ) -> tuple[float, list[Any], tuple[int, float, int]] | _Verdict | None:
+        """Figure 15 on the chain chosen before: push its end on, or the verdict on its ring.
+
+        None when that chain can no longer be pushed (its ring closed round a point that is not
+        the goal, or neither end can be reached): then a chain is chosen anew.
+        """
+        g = self.goal
+        assert g is not None and self._pushed is not None
+        edge, t, side = self._pushed
+        chain = self._chain_at(edge, t)
+        terrain = self.memory.terrain
+        poly = int(terrain.vertex_polygon[edge])
+        if chain is None or chain.closed:
+            self._pushed, self._hit = None, math.inf
+            if chain is not None and poly not in self._closed:
+                self._closed.add(poly)
+                ring = terrain.vertices[terrain.ring_start[poly] : terrain.ring_start[poly + 1]]
+                if bool(points_in_ring(np.array([g]), ring)[0]):
+                    return UNREACHABLE
+            return None
+        for s in (side, 1 - side):
+            end = chain.nodes[0] if s == 0 else chain.nodes[-1]
+            if end in self._stuck or not self.links.has_node(end):
+                continue
+            pos = self.links.position(end)
+            length, nodes = shortest_verified(self.links, start, {end: math.dist(pos, g)})
+            if nodes:
+                self._pushed = (edge, t, s)
+                self._push_side[(poly,)] = s
+                return length, nodes, (edge, t, s)
+        self._pushed, self._hit = None, math.inf
+        return None
 
     def _crossings(self, g: tuple[float, float], p: tuple[float, float]) -> list[tuple[int, float]]:
         """Known stretches that segment g-p crosses: ``(edge, t on the edge)``, nearest g first."""
