@@ -14,8 +14,10 @@
 - the common step (straight for the goal through open terrain, nothing new in view);
 - `Explorer.explore` over a small terrain: µs per step in the first and last quarter of the walk
   (does the cost grow as the memory fills with capsules and nodes?);
-- Dijkstra on the final link graphs, networkx ``bidirectional_dijkstra`` (used) against
-  ``scipy.sparse.csgraph.dijkstra`` with the CSR built per query.
+- Dijkstra on the final link graphs: the planner's search, `LinkGraph.shortest_through` (a
+  compiled bidirectional Dijkstra over the compact links, used), against networkx's
+  ``bidirectional_dijkstra`` on the same graph and ``scipy.sparse.csgraph.dijkstra`` with the CSR
+  built per query (the same lengths are checked).
 
 Run alone with ``python -m benchmarks.explorer_bench``. About 30-60 s.
 """
@@ -30,7 +32,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from colony.explorer import Explorer, ExplorerStatus
+from colony.explorer import Explorer, ExplorerStatus, LinkGraph
 from colony.terrain import Terrain, TerrainParams, generate_terrain
 
 __all__ = ["run"]
@@ -67,7 +69,7 @@ def _trips(ratio: float, seeds: int) -> dict[str, list[float]]:
         "planning": [],
         "plans": [],
     }
-    graphs: list[nx.Graph] = []
+    graphs: list[tuple[nx.Graph, LinkGraph]] = []
     for seed in range(seeds):
         terrain = generate_terrain(PARAMS, seed)
         _ = terrain.visibility, terrain.grid  # built once per terrain, shared: not a step cost
@@ -93,7 +95,7 @@ def _trips(ratio: float, seeds: int) -> dict[str, list[float]]:
         out["links"].append(ex.links.stats["seconds"])
         out["planning"].append(pm.seconds - pm.link_seconds)
         out["plans"].append(pm.plans)
-        graphs.append(ex.links.nx_graph)
+        graphs.append((ex.links.nx_graph, ex.links))
     out["graphs"] = graphs  # type: ignore[assignment]
     return out
 
@@ -143,21 +145,28 @@ def _explore_quarters() -> tuple[float, float, int, int]:
     )
 
 
-def _dijkstra_compare(graphs: list[nx.Graph], queries: int = 20) -> tuple[float, float, int]:
-    """Mean ms per query: networkx bidirectional vs scipy csgraph (CSR built per query)."""
+def dijkstra_compare(
+    graphs: list[tuple[nx.Graph, LinkGraph]], queries: int = 20
+) -> tuple[float, float, float, int]:
+    """Mean ms per query: the planner's compiled search (`LinkGraph.shortest_through`), networkx
+    bidirectional, scipy csgraph (CSR built per query)."""
     rng = np.random.default_rng(0)
-    t_nx = t_sp = 0.0
+    t_lg = t_nx = t_sp = 0.0
     count = 0
     sizes = []
-    for g in graphs:
+    for g, links in graphs:
         nodes = list(g.nodes)
         if len(nodes) < 4:
             continue
         index = {u: i for i, u in enumerate(nodes)}
         sizes.append(g.number_of_nodes())
+        links.shortest_through({nodes[0]: 0.0}, {nodes[1]: 0.0})  # compiled once, untimed
         for _ in range(queries):
             a, b = rng.choice(len(nodes), 2, replace=False)
             u, w = nodes[a], nodes[b]
+            t = time.perf_counter()
+            lg = links.shortest_through({u: 0.0}, {w: 0.0})[0]
+            t_lg += time.perf_counter() - t
             t = time.perf_counter()
             try:
                 ln = nx.bidirectional_dijkstra(g, u, w, weight="weight")[0]
@@ -173,15 +182,18 @@ def _dijkstra_compare(graphs: list[nx.Graph], queries: int = 20) -> tuple[float,
             m = csr_matrix((data, (rows, cols)), shape=(len(nodes), len(nodes)))
             ls = dijkstra(m, indices=a)[b]
             t_sp += time.perf_counter() - t
-            assert (math.isinf(ln) and math.isinf(ls)) or abs(ln - ls) <= 1e-9 * max(ln, 1.0)
+            for other in (ls, lg):
+                assert (math.isinf(ln) and math.isinf(other)) or abs(ln - other) <= 1e-9 * max(
+                    ln, 1.0
+                )
             count += 1
-    return t_nx / count * 1e3, t_sp / count * 1e3, int(np.median(sizes))
+    return t_lg / count * 1e3, t_nx / count * 1e3, t_sp / count * 1e3, int(np.median(sizes))
 
 
 def run() -> list[tuple[str, str]]:
     """The explorer's rows (see the module docstring)."""
     rows: list[tuple[str, str]] = []
-    graphs: list[nx.Graph] = []
+    graphs: list[tuple[nx.Graph, LinkGraph]] = []
     for ratio in (1.5, 20.0):
         r = _trips(ratio, SEEDS)
         graphs += r.pop("graphs")  # type: ignore[arg-type]
@@ -208,11 +220,12 @@ def run() -> list[tuple[str, str]]:
             f"first quarter {first:.1f}, last quarter {last:.1f}",
         )
     )
-    t_nx, t_sp, size = _dijkstra_compare(graphs)
+    t_lg, t_nx, t_sp, size = dijkstra_compare(graphs)
     rows.append(
         (
             f"Dijkstra on final link graphs (median {size} nodes): ms per query",
-            f"networkx {t_nx:.3f} (used), scipy csgraph with CSR per query {t_sp:.3f}",
+            f"LinkGraph.shortest_through {t_lg:.3f} (used), networkx bidirectional {t_nx:.3f}, "
+            f"scipy csgraph with CSR per query {t_sp:.3f}",
         )
     )
     return rows

@@ -1,5 +1,5 @@
-"""Smoke test of the ``targets`` benchmark section and of ``benchmarks.profile``, at a tiny size.
-
+"""Smoke tests of the ``targets`` benchmark section, of ``benchmarks.profile`` and of the explorer
+bench's Dijkstra comparison, at a tiny size.
 Only the form of the rows is checked (a finite positive ratio, a target, a verdict): never a
 timing, which would depend on the machine and its load.
 """
@@ -124,3 +124,20 @@ def test_profile_tiny(capsys: pytest.CaptureFixture[str]) -> None:
     assert bench_profile.main(["--foragers", "2", "--steps", "3", "--top", "5"]) == 0
     out = capsys.readouterr().out
     assert "Top 5 by self time" in out and "Top 5 by total time" in out
+
+
+def test_the_explorer_bench_times_the_search_the_planner_uses() -> None:
+    """The Dijkstra row names and times `LinkGraph.shortest_through` (what the planner calls),
+    beside networkx and scipy, and checks that all three give the same lengths."""
+    from benchmarks import explorer_bench as eb
+    from colony.explorer import Explorer, ExplorerStatus
+    from colony.terrain import generate_terrain
+
+    terrain = generate_terrain(TerrainParams(width=200, height=200, circles=6), 3)
+    ex = Explorer(terrain, (5.0, 5.0), speed=2.0, view_radius=6.0)
+    ex.go_to((195.0, 195.0))
+    while ex.status is ExplorerStatus.MOVING and ex.steps < 2_000:
+        ex.step()
+    t_used, t_nx, t_scipy, size = eb.dijkstra_compare([(ex.links.nx_graph, ex.links)], queries=5)
+    assert size >= 4
+    assert all(math.isfinite(t) and t > 0 for t in (t_used, t_nx, t_scipy))

@@ -8,7 +8,9 @@ updating the links (`LinkGraph.update`).
 Planning (paper, "Generisanje nove putanje")
 ===========================================
 
-Dijkstra (networkx ``bidirectional_dijkstra``) on the link graph with two temporary nodes:
+Dijkstra on the link graph with two temporary nodes (`LinkGraph.shortest_through`: a compiled
+bidirectional Dijkstra over the link graph's compact links, the same search step for step as
+networkx's ``bidirectional_dijkstra``, so the same lengths):
 
 - the **start node** (ENOD) at the explorer's position, made anew at every plan, linked to every
   node that passes both link tests from there (`LinkGraph.end_links`);
@@ -113,9 +115,13 @@ when edge following finds no successor, or go back to a chain end left in a bay 
 across; counted from the first contact with the obstacle, the walk exceeded ``1.25 L + 2 pi R``
 on 7 of those 45 goals at 1.5 times the speed and 3 at 5 times (at most 1.56 times it).
 
-Dijkstra: networkx on the link graph (measured on the benchmark's final link graphs, a few dozen
-to a few hundred nodes: ``bidirectional_dijkstra`` 0.04 ms per query against 0.2 ms for scipy's
-``csgraph.dijkstra`` with the CSR built per query, as the graph changes between plans).
+Dijkstra: the links are held as bits and small tables (`colony.explorer.links`), not as a
+networkx graph, so the search runs over them directly instead of over a networkx copy built per
+plan (`LinkGraph.nx_graph` is costly to build). Per query it costs about what networkx costs on a
+ready-made graph: on the explorer benchmark's final link graphs (median 30 nodes), 0.13 ms for
+`LinkGraph.shortest_through`, 0.12 ms for networkx's ``bidirectional_dijkstra`` and 0.57 ms for
+scipy's ``csgraph.dijkstra`` with the CSR built per query (one run of ``python -m benchmarks
+explorer`` on a loaded machine). `shortest_through` below still takes a networkx graph too.
 """
 
 from __future__ import annotations
@@ -241,10 +247,11 @@ def shortest_through(
 ) -> tuple[float, list[Any]]:
     """Dijkstra from a temporary start node to a temporary goal node through ``graph``.
 
-    For a networkx graph, the two temporary nodes (``"start"``, ``"goal"``) are added, the path
-    is found with ``networkx.bidirectional_dijkstra`` (weights ``weight``), and they are removed
-    again. A `LinkGraph` runs the same search over its compact links, without networkx
-    (`LinkGraph.shortest_through`: the same lengths).
+    A `LinkGraph` (what the planner passes) runs its compiled search over its compact links,
+    without networkx (`LinkGraph.shortest_through`). For a networkx graph, the two temporary
+    nodes (``"start"``, ``"goal"``) are added, the path is found with
+    ``networkx.bidirectional_dijkstra`` (weights ``weight``), and they are removed again; the
+    two give the same lengths.
 
     Args:
         graph: The link graph (a networkx graph is modified only for the duration of the call).
