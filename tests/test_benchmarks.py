@@ -1,5 +1,6 @@
 """Smoke tests of the ``targets`` benchmark section, of ``benchmarks.profile`` and of the explorer
 bench's Dijkstra comparison, at a tiny size.
+
 Only the form of the rows is checked (a finite positive ratio, a target, a verdict): never a
 timing, which would depend on the machine and its load.
 """
