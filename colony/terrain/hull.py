@@ -20,6 +20,22 @@ confirm the finished ring is a valid polygon. The one tolerance is in what count
 a group flatter than 1e-9 of its extent is "collinear" and raises `HullError`, since its float
 area would be zero or of the wrong sign for shapely.
 
+**Hair-thin spikes are kept (decided, issue 17.13).** Where a group's outermost point lies
+beyond its neighbours, the walk can go out to it and come back along almost the same line: a
+needle far thinner than MRT (the quickstart terrain has one, 40 long, with a 0.9 degree tip and a
+minimum clearance of 0.68 against MRT = 8). They are not cleaned after the hull, because:
+
+- the paper's obstacle *is* the hull: "the result of this algorithm is an array of points ordered
+  so that each point with the next builds a side; [...] they form the polygon, that is the
+  obstacle" (section 1); MRT spaces the points, it does not bound the hull's width, and the
+  paper's figure 2b calls the few-point terrains' obstacles "sharper";
+- a needle is a valid simple polygon like any other, and everything downstream is exact on it
+  (tests/terrain/test_spikes.py: segments across and past the quickstart needle against shapely);
+- they are rare (30 default terrains: 10 of 939 obstacles with a clearance below 1, 10 with a
+  vertex sharper than 5 degrees; an opening of radius MRT / 4 would remove a median 0.08 % of an
+  obstacle's area), while a cleanup would change every generated terrain, and so every output,
+  for the look of a map.
+
 Coordinates are expected to be of ordinary magnitude (terrain units). Where products of
 coordinate differences underflow (distinct points closer than about 1e-150) the ring is still
 exact, but shapely and float areas can no longer tell.
