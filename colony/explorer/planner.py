@@ -92,6 +92,18 @@ leaves open is decided here so that the explorer walks round the obstacle once:
   darts in the reproducer). A free goal behind the obstacle still ends the push as soon as the
   explorer, going round, is nearer to it than where it was blocked, and at the latest when the
   ring closes (then it is only in the way, and the normal goal links are asked again).
+- **(decided) Keep the side, before figure 15 applies** (`PathManager._keep_side`). While the
+  normal goal links drive, a re-plan can head for the *other* end of the chain whose end the
+  explorer was pushing (the end it followed lost its goal link, e.g. round the inner corner of a
+  bay, and the only link left is the far end), so it turns back along all it has walked. When
+  the goal looks enclosed by that chain (every node linking to the goal lies on the chain's
+  obstacle, the explorer-goal segment crosses the chain's known stretches an odd number of
+  times, and the goal lies inside the chain's nodes closed by the segment between its ends),
+  the chain is pushed on the side followed instead, by the rules above (the Bug algorithms:
+  keep the side until the leave condition). If the explorer leaves by the leave rule and is
+  then blocked by another obstacle, that side is let go (the chain was only in the way). On the
+  scenarios' runs (quickstart, valley) the conditions never hold together, so their outputs
+  are unchanged.
 
 Standing on the pushed end when it is a vertex, the
 explorer cannot see the vertex's edge beyond (every sight line from a vertex grazes its edges),
@@ -109,11 +121,12 @@ Bound: walking round an obstacle of perimeter ``L`` while pushing a chain end ta
 ``(L + 2 pi R) / speed`` steps (the explorer stays within the view radius ``R`` of the boundary),
 plus the way to the obstacle. Measured (tests/explorer/test_enclosed.py, 45 goals inside
 generated obstacles at ``R`` = 1.5, 5 and 20 times the speed): from the first figure-15 plan to
-the verdict the walk is at most ``1.25 L + 2 pi R``. Before figure 15 applies the goal links
-are the normal, optimistic ones, and there the explorer can still turn back along the boundary
-when edge following finds no successor, or go back to a chain end left in a bay it darted
-across; counted from the first contact with the obstacle, the walk exceeded ``1.25 L + 2 pi R``
-on 7 of those 45 goals at 1.5 times the speed and 3 at 5 times (at most 1.56 times it).
+the verdict the walk is at most ``1.25 L + 2 pi R``. Counted from the first contact with the
+obstacle (the issue's target), it exceeded ``1.25 L + 2 pi R`` on 7 of those 45 goals at 1.5
+times the speed and 3 at 5 times (at most 1.56 times it) before keeping the side; with it, on 2
+at 1.5 times (goals 21 and 27 of the test's list: 1.56 and 1.25 times it) and 2 at 5 times
+(goals 18 and 27: 1.07 and 1.02 times), none at 20 times. What remains is walked before any
+rule above applies: the explorer goes back to a chain end it left in a bay it darted across.
 
 Dijkstra: the links are held as bits and small tables (`colony.explorer.links`), not as a
 networkx graph, so the search runs over them directly instead of over a networkx copy built per
@@ -376,6 +389,7 @@ class PathManager:
     _push_side: dict[tuple[int, ...], int] = field(default_factory=dict)
     _pushed: tuple[int, float, int] | None = None
     _hit: float = math.inf
+    _early: bool = False
     _closed: set[int] = field(default_factory=set)
     _bad_start: set[tuple[tuple[float, float], int]] = field(default_factory=set)
     _cornered: set[int] = field(default_factory=set)
@@ -399,6 +413,7 @@ class PathManager:
             self._push_side = {}
             self._pushed = None
             self._hit = math.inf
+            self._early = False
             self._closed = set()
             self._bad_start = set()
             self._cornered = set()
@@ -443,6 +458,11 @@ class PathManager:
             self.active = True
             if self._pushed is not None and self.goal is not None:
                 self._hit = min(self._hit, math.dist(p, self.goal))
+                if self._early and not self._blocked_by_pushed(p):
+                    # Left by the leave rule and now blocked by another chain: the one kept
+                    # early was only in the way.
+                    self._pushed, self._hit, self._early = None, math.inf, False
+                    self.plan = None
             if self.plan is None or not self._resumable(p):
                 reason = "activated"
             else:
@@ -766,6 +786,7 @@ class PathManager:
         start = self.start_links(p)
         pushing: tuple[int, float, int] | None = None
         length, nodes = math.inf, []
+        before = self._pursued()
         if self._pushed is not None:
             # Committed to a chain (figure 15): push it on; the goal links are not asked.
             got = self._push_committed(start)
@@ -775,7 +796,15 @@ class PathManager:
             if got is not None:
                 length, nodes, pushing = got
         if not nodes:
-            length, nodes = shortest_verified(self.links, start, self._goal_links())
+            goal_links = self._goal_links()
+            length, nodes = shortest_verified(self.links, start, goal_links)
+            if nodes and before is not None:
+                got = self._keep_side(p, start, before, int(nodes[-2]), goal_links)
+                if isinstance(got, _Verdict):
+                    self.plan = None
+                    return got
+                if got is not None:
+                    length, nodes, pushing = got
         if not nodes:
             got = self._fig15(p, start)
             if isinstance(got, _Verdict):
@@ -843,8 +872,134 @@ class PathManager:
             self._push_side[key] = s
             self._pushed = (edge, t, s)
             self._hit = math.dist(p, g)
+            self._early = False
             return length, nodes, (edge, t, s)
         return NO_ROUTE
+
+    def _blocked_by_pushed(self, p: tuple[float, float]) -> bool:
+        """Whether the known part nearest the explorer on its segment to the goal lies on the
+        obstacle of the chain being pushed (`_keep_side`'s side is let go when it does not)."""
+        assert self.goal is not None and self._pushed is not None
+        crossings = self._crossings(self.goal, p)
+        if not crossings:
+            return False
+        poly = self.memory.terrain.vertex_polygon
+        return int(poly[crossings[-1][0]]) == int(poly[self._pushed[0]])
+
+    def _node_polygon(self, node: int) -> int:
+        """The obstacle a live memory node lies on (a cut node: its edge's)."""
+        mem = self.memory
+        if node >= mem.n_vertices:
+            node = int(mem.cut_node(node).edge)
+        return int(mem.terrain.vertex_polygon[node])
+
+    def _pursued(self) -> tuple[tuple[int, ...], int] | None:
+        """The chain whose end the current (normal) plan heads for, and that end's node.
+
+        ``(chain nodes, node)``, or None when the plan is a figure-15 one or its next-to-last
+        node is on no chain. A vanished cut node is found again through its remembered edge
+        point (the stretch it ended now runs past it).
+        """
+        plan = self.plan
+        if plan is None or plan.pushing is not None or not plan.nodes:
+            return None
+        mem = self.memory
+        last = plan.last
+        if last < 0:
+            return None
+        if mem.has_node(last):
+            return mem.chain(last).nodes, last
+        info = self._cut
+        if info is None or last < mem.n_vertices:
+            return None
+        chain = self._chain_at(info.edge, info.t)
+        return None if chain is None else (chain.nodes, last)
+
+    def _keep_side(
+        self,
+        p: tuple[float, float],
+        start: dict[int, float],
+        before: tuple[tuple[int, ...], int],
+        new_last: int,
+        goal_links: dict[int, float],
+    ) -> tuple[float, list[Any], tuple[int, float, int]] | _Verdict | None:
+        """**(decided)** Keep the side of a chain round a goal (figure 15 applied early).
+
+        Applies when the plan made before headed for one end of an open chain and the new,
+        normal plan heads for its *other* end (the explorer would turn back along the boundary
+        it knows), and the goal looks enclosed by that chain: every node that links to the goal
+        lies on the chain's obstacle, the segment from the explorer to the goal crosses the
+        chain's known stretches an odd number of times, and the goal lies inside the ring of the
+        chain's nodes closed by the segment between its ends. Then the chain is pushed on the
+        side the explorer was following (the Bug algorithms' rule: keep the side until the leave
+        condition), with figure 15's rules (`PathManager.pushing`).
+
+        Returns:
+            The figure-15 plan, or None when the rule does not apply or the side followed
+            cannot be pushed (then the new plan stands).
+        """
+        nodes_before, node_before = before
+        mem = self.memory
+        if new_last < 0 or new_last == node_before or not mem.has_node(new_last):
+            return None
+        chain = mem.chain(new_last)
+        if chain.closed or len(chain.nodes) < 2:
+            return None
+        ends = (chain.nodes[0], chain.nodes[-1])
+        if new_last not in ends:
+            return None
+        # The end the plan before was heading for: the one nearer along the chain to its
+        # next-to-last node, or (a vanished cut node) the end now on that cut node's edge.
+        if node_before in chain.nodes:
+            i = chain.nodes.index(node_before)
+            far = len(chain.nodes) - 1 - i
+            if i == far:
+                return None
+            side = 0 if i < far else 1
+        else:
+            info = self._cut
+            if info is None or tuple(nodes_before) != tuple(chain.nodes):
+                return None
+            on_edge = [
+                k
+                for k, n in enumerate(ends)
+                if n >= mem.n_vertices and int(mem.cut_node(n).edge) == info.edge
+            ]
+            if len(on_edge) != 1:
+                return None
+            side = on_edge[0]
+        if ends[side] == new_last:
+            return None  # the same side: no turning back
+        poly = self._node_polygon(new_last)
+        if any(self._node_polygon(n) != poly for n in goal_links):
+            return None  # another obstacle offers a way to the goal
+        g = self.goal
+        assert g is not None
+        hits = []
+        for edge, t in self._crossings(g, p):
+            crossed = self._chain_at(edge, t)
+            if crossed is not None and crossed.nodes[0] == ends[0] and crossed.nodes[-1] == ends[1]:
+                hits.append((edge, t))
+        ring = np.array([self._node_point(n) for n in chain.nodes])
+        if len(hits) % 2 == 1 and bool(points_in_ring(np.array([g]), ring)[0]):
+            edge, t = hits[0]
+            key = (int(mem.terrain.vertex_polygon[edge]),)
+            kept = self._push_side.get(key)
+            self._pushed = (edge, t, side)
+            self._push_side[key] = side
+            self._hit = math.dist(p, g)
+            self._early = True
+            got = self._push_committed(start)
+            if got is not None and not isinstance(got, _Verdict) and got[2][2] == side:
+                return got
+            # The side followed cannot be pushed: the plan made normally stands.
+            self._pushed, self._hit, self._early = None, math.inf, False
+            if kept is None:
+                self._push_side.pop(key, None)
+            else:
+                self._push_side[key] = kept
+            return None
+        return None
 
     def _push_committed(
         self, start: dict[int, float]

@@ -2,9 +2,12 @@
 
 The bound is ``1.25 L + 2 pi R`` of walking: ``L`` the obstacle's perimeter (shapely), ``R`` the
 view radius (the explorer walks within about ``R`` of the boundary). The issue's reproducer is
-held to it from the first contact with the obstacle; the 45 goals inside generated obstacles from
-the first figure-15 plan (`PathManager.pushing` set) on, which is what the figure-15 rule governs
-(before it, the goal links are the normal, optimistic ones; see the planner's module docstring).
+held to it from the first contact with the obstacle (the issue's target); the 45 goals inside
+generated obstacles only from the first figure-15 plan (`PathManager.pushing` set) on: counted
+from the first contact, 2 of them at ``R`` = 1.5 times the speed and 2 at 5 times still exceed it
+(see the planner's module docstring), so the issue's target is not met on all 45 yet. The goals
+on which the explorer turned back along the chain it was pushing are held to the issue's target
+from the first contact (keeping the side, the planner's module docstring).
 """
 
 from __future__ import annotations
@@ -107,3 +110,27 @@ def test_figure15_pushes_one_chain_once_round_on_45_goals():
             assert ex.status is ExplorerStatus.UNREACHABLE, (ratio, i)
             worst.append((after_push / _bound(terrain.obstacles[k], radius), ratio, i))
     assert max(w[0] for w in worst) <= 1.0, sorted(worst)[-5:]
+
+
+# (view radius / speed, index in _cases()): goals on which a re-plan turned the explorer back
+# along the chain it was pushing, to the chain's other end, before the side was kept (walk after
+# first contact 1.09, 1.20, 1.07, 1.04, 1.25 and 1.14 times the bound).
+TURNED_BACK = [(1.5, 10), (1.5, 11), (1.5, 20), (1.5, 39), (1.5, 41), (5.0, 41)]
+
+
+@pytest.mark.slow
+def test_keeping_the_side_gives_up_within_one_circuit_from_first_contact():
+    """The issue's own target, from the first contact, on the goals where the explorer turned
+    back along the boundary (before keeping the side: up to 1.25 times the bound)."""
+    cases = _cases()
+    over = []
+    for ratio, i in TURNED_BACK:
+        terrain, k, start, goal = cases[i]
+        radius = SPEED * ratio
+        ex, after_contact, _ = _walk(terrain, k, start, goal, radius)
+        assert ex.status is ExplorerStatus.UNREACHABLE, (ratio, i)
+        assert ex.events[-1].detail == "inside an obstacle"
+        share = after_contact / _bound(terrain.obstacles[k], radius)
+        if share > 1.0:
+            over.append((ratio, i, round(share, 3)))
+    assert not over, over
