@@ -97,13 +97,12 @@ leaves open is decided here so that the explorer walks round the obstacle once:
   explorer was pushing (the end it followed lost its goal link, e.g. round the inner corner of a
   bay, and the only link left is the far end), so it turns back along all it has walked. When
   the goal looks enclosed by that chain (every node linking to the goal lies on the chain's
-  obstacle, the explorer-goal segment crosses the chain's known stretches an odd number of
-  times, and the goal lies inside the chain's nodes closed by the segment between its ends),
-  the chain is pushed on the side followed instead, by the rules above (the Bug algorithms:
-  keep the side until the leave condition). If the explorer leaves by the leave rule and is
-  then blocked by another obstacle, that side is let go (the chain was only in the way). On the
-  scenarios' runs (quickstart, valley) the conditions never hold together, so their outputs
-  are unchanged.
+  obstacle, and the goal lies inside the ring of the chain's nodes closed by the segment between
+  its ends), the chain is pushed on the side followed instead, by the rules above (the Bug
+  algorithms: keep the side until the leave condition). If the explorer leaves by the leave rule
+  and is then blocked by another obstacle, that side is let go (it was only in the way). On the
+  runs of scenarios/quickstart.toml and valley.toml the conditions never hold together, so their
+  outputs are unchanged.
 
 Standing on the pushed end when it is a vertex, the
 explorer cannot see the vertex's edge beyond (every sight line from a vertex grazes its edges),
@@ -124,9 +123,11 @@ generated obstacles at ``R`` = 1.5, 5 and 20 times the speed): from the first fi
 the verdict the walk is at most ``1.25 L + 2 pi R``. Counted from the first contact with the
 obstacle (the issue's target), it exceeded ``1.25 L + 2 pi R`` on 7 of those 45 goals at 1.5
 times the speed and 3 at 5 times (at most 1.56 times it) before keeping the side; with it, on 2
-at 1.5 times (goals 21 and 27 of the test's list: 1.56 and 1.25 times it) and 2 at 5 times
-(goals 18 and 27: 1.07 and 1.02 times), none at 20 times. What remains is walked before any
-rule above applies: the explorer goes back to a chain end it left in a bay it darted across.
+at 1.5 times (goals 21 and 27 of the test's list: 1.56 and 1.25 times it) and 1 at 5 times (goal
+27: 1.02 times), none at 20 times. What remains is walked while the goal does not look enclosed
+yet (the chain known is too short to hold it), so the normal goal links still turn the explorer
+back along the boundary (goals 21 and 27), or it goes back to a chain end left in a bay it
+darted across, the bay's far wall unseen (goal 21).
 
 Dijkstra: the links are held as bits and small tables (`colony.explorer.links`), not as a
 networkx graph, so the search runs over them directly instead of over a networkx copy built per
@@ -928,9 +929,8 @@ class PathManager:
         Applies when the plan made before headed for one end of an open chain and the new,
         normal plan heads for its *other* end (the explorer would turn back along the boundary
         it knows), and the goal looks enclosed by that chain: every node that links to the goal
-        lies on the chain's obstacle, the segment from the explorer to the goal crosses the
-        chain's known stretches an odd number of times, and the goal lies inside the ring of the
-        chain's nodes closed by the segment between its ends. Then the chain is pushed on the
+        lies on the chain's obstacle, and the goal lies inside the ring of the chain's nodes
+        closed by the segment between its ends. Then the chain is pushed on the
         side the explorer was following (the Bug algorithms' rule: keep the side until the leave
         condition), with figure 15's rules (`PathManager.pushing`).
 
@@ -981,8 +981,9 @@ class PathManager:
             if crossed is not None and crossed.nodes[0] == ends[0] and crossed.nodes[-1] == ends[1]:
                 hits.append((edge, t))
         ring = np.array([self._node_point(n) for n in chain.nodes])
-        if len(hits) % 2 == 1 and bool(points_in_ring(np.array([g]), ring)[0]):
-            edge, t = hits[0]
+        anchors = hits or [(v, 0.0) for v in chain.nodes[:-1] if v < mem.n_vertices][:1]
+        if anchors and bool(points_in_ring(np.array([g]), ring)[0]):
+            edge, t = anchors[0]
             key = (int(mem.terrain.vertex_polygon[edge]),)
             kept = self._push_side.get(key)
             self._pushed = (edge, t, side)

@@ -4,7 +4,7 @@ The bound is ``1.25 L + 2 pi R`` of walking: ``L`` the obstacle's perimeter (sha
 view radius (the explorer walks within about ``R`` of the boundary). The issue's reproducer is
 held to it from the first contact with the obstacle (the issue's target); the 45 goals inside
 generated obstacles only from the first figure-15 plan (`PathManager.pushing` set) on: counted
-from the first contact, 2 of them at ``R`` = 1.5 times the speed and 2 at 5 times still exceed it
+from the first contact, 2 of them at ``R`` = 1.5 times the speed and 1 at 5 times still exceed it
 (see the planner's module docstring), so the issue's target is not met on all 45 yet. The goals
 on which the explorer turned back along the chain it was pushing are held to the issue's target
 from the first contact (keeping the side, the planner's module docstring).
@@ -114,8 +114,8 @@ def test_figure15_pushes_one_chain_once_round_on_45_goals():
 
 # (view radius / speed, index in _cases()): goals on which a re-plan turned the explorer back
 # along the chain it was pushing, to the chain's other end, before the side was kept (walk after
-# first contact 1.09, 1.20, 1.07, 1.04, 1.25 and 1.14 times the bound).
-TURNED_BACK = [(1.5, 10), (1.5, 11), (1.5, 20), (1.5, 39), (1.5, 41), (5.0, 41)]
+# first contact 1.09, 1.20, 1.07, 1.04, 1.25, 1.07 and 1.14 times the bound).
+TURNED_BACK = [(1.5, 10), (1.5, 11), (1.5, 20), (1.5, 39), (1.5, 41), (5.0, 18), (5.0, 41)]
 
 
 @pytest.mark.slow
