@@ -161,7 +161,7 @@ __all__ = [
 ]
 
 # Labels of the temporary end nodes in the paths `LinkGraph.shortest_through` returns (the same
-# as `colony.explorer.planner.START` and ``GOAL``).
+# ones `colony.explorer.search` uses).
 START = "start"
 GOAL = "goal"
 

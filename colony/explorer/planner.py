@@ -135,7 +135,8 @@ plan (`LinkGraph.nx_graph` is costly to build). Per query it costs about what ne
 ready-made graph: on the explorer benchmark's final link graphs (median 30 nodes), 0.13 ms for
 `LinkGraph.shortest_through`, 0.12 ms for networkx's ``bidirectional_dijkstra`` and 0.57 ms for
 scipy's ``csgraph.dijkstra`` with the CSR built per query (one run of ``python -m benchmarks
-explorer`` on a loaded machine). `shortest_through` below still takes a networkx graph too.
+explorer`` on a loaded machine). `shortest_through` (`colony.explorer.search`) still takes a
+networkx graph too.
 """
 
 from __future__ import annotations
@@ -147,12 +148,12 @@ from collections import Counter
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
-import networkx as nx
 import numpy as np
 
 from colony.explorer.known import KnownParts
 from colony.explorer.links import LinkGraph, cut_point
 from colony.explorer.memory import EdgeState
+from colony.explorer.search import shortest_through, shortest_verified
 from colony.geometry.pip import points_in_ring
 from colony.geometry.primitives import orient2d_scalar
 from colony.terrain.tangent import tangent_mask
@@ -173,9 +174,6 @@ __all__ = [
 ]
 
 REPLAN_POLICIES = ("eager", "lazy")
-
-START = "start"
-GOAL = "goal"
 
 
 class _Verdict(str):
@@ -234,70 +232,6 @@ class _NodeMarks:
     def marks(self) -> np.ndarray:
         """The vertices' bytes as a ``uint8`` view (no copy)."""
         return np.frombuffer(self._v, dtype=np.uint8)
-
-
-# ====================================================================== Dijkstra
-
-
-def shortest_verified(
-    links: LinkGraph,
-    start_links: dict[int, float],
-    goal_links: dict[int, float],
-    direct: float | None = None,
-) -> tuple[float, list[Any]]:
-    """`shortest_through` on the link graph, until the path's trail links are all verified."""
-    for _ in range(64):
-        length, nodes = links.shortest_through(start_links, goal_links, direct)
-        if not nodes or links.verify_path(nodes[1:-1]):
-            return length, nodes
-    return math.inf, []  # pragma: no cover - a walked trail is almost always free
-
-
-def shortest_through(
-    graph: nx.Graph | LinkGraph,
-    start_links: dict[int, float],
-    goal_links: dict[int, float],
-    direct: float | None = None,
-) -> tuple[float, list[Any]]:
-    """Dijkstra from a temporary start node to a temporary goal node through ``graph``.
-
-    A `LinkGraph` (what the planner passes) runs its compiled search over its compact links,
-    without networkx (`LinkGraph.shortest_through`). For a networkx graph, the two temporary
-    nodes (``"start"``, ``"goal"``) are added, the path is found with
-    ``networkx.bidirectional_dijkstra`` (weights ``weight``), and they are removed again; the
-    two give the same lengths.
-
-    Args:
-        graph: The link graph (a networkx graph is modified only for the duration of the call).
-        start_links: ``{node: length}`` of the start node.
-        goal_links: ``{node: length}`` of the goal node.
-        direct: Length of a direct start-goal link, if there is one.
-
-    Returns:
-        ``(length, nodes)`` with ``nodes`` from ``"start"`` to ``"goal"``, or ``(inf, [])``.
-    """
-    if isinstance(graph, LinkGraph):
-        return graph.shortest_through(start_links, goal_links, direct)
-    if not (start_links or direct is not None) or not (goal_links or direct is not None):
-        return math.inf, []
-    graph.add_node(START)
-    graph.add_node(GOAL)
-    try:
-        for u, w in start_links.items():
-            graph.add_edge(START, u, weight=w)
-        for u, w in goal_links.items():
-            if u in graph:
-                graph.add_edge(u, GOAL, weight=w)
-        if direct is not None:
-            graph.add_edge(START, GOAL, weight=direct)
-        try:
-            length, nodes = nx.bidirectional_dijkstra(graph, START, GOAL, weight="weight")
-        except nx.NetworkXNoPath:
-            return math.inf, []
-        return float(length), list(nodes)
-    finally:
-        graph.remove_node(START)
-        graph.remove_node(GOAL)
 
 
 # ====================================================================== the path manager

@@ -21,7 +21,7 @@ from hypothesis import strategies as st
 from colony.explorer import Explorer, ExplorerStatus
 from colony.explorer.links import LinkGraph, link_graph
 from colony.explorer.memory import TerrainMemory
-from colony.explorer.planner import GOAL, START, shortest_through
+from colony.explorer.search import GOAL, START, shortest_through
 from colony.terrain import TerrainParams, generate_terrain
 from tests.terrain._random_terrain import random_terrain
 
