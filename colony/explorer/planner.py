@@ -8,7 +8,9 @@ updating the links (`LinkGraph.update`).
 Planning (paper, "Generisanje nove putanje")
 ===========================================
 
-Dijkstra (networkx ``bidirectional_dijkstra``) on the link graph with two temporary nodes:
+Dijkstra on the link graph with two temporary nodes (`LinkGraph.shortest_through`: a compiled
+bidirectional Dijkstra over the link graph's compact links, the same search step for step as
+networkx's ``bidirectional_dijkstra``, so the same lengths):
 
 - the **start node** (ENOD) at the explorer's position, made anew at every plan, linked to every
   node that passes both link tests from there (`LinkGraph.end_links`);
@@ -69,9 +71,40 @@ If no memory node can link to the goal node (or none of those that can is reacha
 known obstacle part closest to the goal that the segment from the goal to the explorer crosses,
 and link both ends of that part's node chain to the goal. The explorer walks towards one end,
 *pushing* it forward (discovering the boundary beyond), until the chain closes into a whole
-obstacle ring. **(decided)** The end chosen first is kept for as long as the chain stays open
-(re-plans link only that end while it is reachable), so the explorer walks round the obstacle
-once and never swings between the two ends. Standing on the pushed end when it is a vertex, the
+obstacle ring. The paper picks the chain once and pushes it "until the chain closes"; what it
+leaves open is decided here so that the explorer walks round the obstacle once:
+
+- **(decided) The chain is kept.** The chain chosen first (remembered by a point on one of its
+  known stretches, which stays on it as it grows and merges) is pushed by every later plan for
+  the same goal, whatever the reason for planning, until its ring closes or neither end can be
+  reached; the normal goal links are not asked meanwhile (`PathManager.pushing`). Choosing
+  anew from the explorer's position would pick whichever chain the goal-explorer segment crosses
+  from there, often another piece of the same obstacle whose far end lies behind the explorer,
+  reached the long way round (the reproducer of issue 16 walked four perimeters so).
+- **(decided) The end chosen first is kept** (the nearer by known path) for as long as it can be
+  reached; re-plans link only that end, so the explorer never swings between the two ends.
+- **(decided) No darts while pushing.** Step 3 (head straight for a goal in straight sight) is
+  held back while a chain is pushed, unless the explorer is nearer to the goal than at every
+  point where, during this push, the straight way proved blocked (`PathManager.holds_straight`;
+  the leave rule of the Bug algorithms). From a bay of the obstacle the goal inside it is in
+  straight sight through the bay's unknown far wall, so without this the explorer darts across
+  the bay, learns a few units of that wall, comes back to push, and darts again (a fan of 17
+  darts in the reproducer). A free goal behind the obstacle still ends the push as soon as the
+  explorer, going round, is nearer to it than where it was blocked, and at the latest when the
+  ring closes (then it is only in the way, and the normal goal links are asked again).
+- **(decided) Keep the side, before figure 15 applies** (`PathManager._keep_side`). While the
+  normal goal links drive, a re-plan can head for the *other* end of the chain whose end the
+  explorer was pushing (the end it followed lost its goal link, e.g. round the inner corner of a
+  bay, and the only link left is the far end), so it turns back along all it has walked. When
+  the goal looks enclosed by that chain (every node linking to the goal lies on the chain's
+  obstacle, and the goal lies inside the ring of the chain's nodes closed by the segment between
+  its ends), the chain is pushed on the side followed instead, by the rules above (the Bug
+  algorithms: keep the side until the leave condition). If the explorer leaves by the leave rule
+  and is then blocked by another obstacle, that side is let go (it was only in the way). On the
+  runs of scenarios/quickstart.toml and valley.toml the conditions never hold together, so their
+  outputs are unchanged.
+
+Standing on the pushed end when it is a vertex, the
 explorer cannot see the vertex's edge beyond (every sight line from a vertex grazes its edges),
 so the manager asks it to step on a little round the corner (`ROUND_CORNER`); an end that still
 does not move is dropped and the other end is used. When the chain is a closed ring: if the goal
@@ -85,12 +118,25 @@ obstacle; when it closes, no node links any more and the rule above finds the cl
 
 Bound: walking round an obstacle of perimeter ``L`` while pushing a chain end takes about
 ``(L + 2 pi R) / speed`` steps (the explorer stays within the view radius ``R`` of the boundary),
-plus the way to the obstacle; the tests check ``4 (L + d) / speed + 100`` steps, ``d`` the
-distance from the start to the obstacle.
+plus the way to the obstacle. Measured (tests/explorer/test_enclosed.py, 45 goals inside
+generated obstacles at ``R`` = 1.5, 5 and 20 times the speed): from the first figure-15 plan to
+the verdict the walk is at most ``1.25 L + 2 pi R``. Counted from the first contact with the
+obstacle (the issue's target), it exceeded ``1.25 L + 2 pi R`` on 7 of those 45 goals at 1.5
+times the speed and 3 at 5 times (at most 1.56 times it) before keeping the side; with it, on 2
+at 1.5 times (goals 21 and 27 of the test's list: 1.56 and 1.25 times it) and 1 at 5 times (goal
+27: 1.02 times), none at 20 times. What remains is walked while the goal does not look enclosed
+yet (the chain known is too short to hold it), so the normal goal links still turn the explorer
+back along the boundary (goals 21 and 27), or it goes back to a chain end left in a bay it
+darted across, the bay's far wall unseen (goal 21).
 
-Dijkstra: networkx on the link graph (measured on the benchmark's final link graphs, a few dozen
-to a few hundred nodes: ``bidirectional_dijkstra`` 0.04 ms per query against 0.2 ms for scipy's
-``csgraph.dijkstra`` with the CSR built per query, as the graph changes between plans).
+Dijkstra: the links are held as bits and small tables (`colony.explorer.links`), not as a
+networkx graph, so the search runs over them directly instead of over a networkx copy built per
+plan (`LinkGraph.nx_graph` is costly to build). Per query it costs about what networkx costs on a
+ready-made graph: on the explorer benchmark's final link graphs (median 30 nodes), 0.13 ms for
+`LinkGraph.shortest_through`, 0.12 ms for networkx's ``bidirectional_dijkstra`` and 0.57 ms for
+scipy's ``csgraph.dijkstra`` with the CSR built per query (one run of ``python -m benchmarks
+explorer`` on a loaded machine). `shortest_through` (`colony.explorer.search`) still takes a
+networkx graph too.
 """
 
 from __future__ import annotations
@@ -102,12 +148,12 @@ from collections import Counter
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
-import networkx as nx
 import numpy as np
 
 from colony.explorer.known import KnownParts
 from colony.explorer.links import LinkGraph, cut_point
 from colony.explorer.memory import EdgeState
+from colony.explorer.search import shortest_through, shortest_verified
 from colony.geometry.pip import points_in_ring
 from colony.geometry.primitives import orient2d_scalar
 from colony.terrain.tangent import tangent_mask
@@ -128,9 +174,6 @@ __all__ = [
 ]
 
 REPLAN_POLICIES = ("eager", "lazy")
-
-START = "start"
-GOAL = "goal"
 
 
 class _Verdict(str):
@@ -189,69 +232,6 @@ class _NodeMarks:
     def marks(self) -> np.ndarray:
         """The vertices' bytes as a ``uint8`` view (no copy)."""
         return np.frombuffer(self._v, dtype=np.uint8)
-
-
-# ====================================================================== Dijkstra
-
-
-def shortest_verified(
-    links: LinkGraph,
-    start_links: dict[int, float],
-    goal_links: dict[int, float],
-    direct: float | None = None,
-) -> tuple[float, list[Any]]:
-    """`shortest_through` on the link graph, until the path's trail links are all verified."""
-    for _ in range(64):
-        length, nodes = links.shortest_through(start_links, goal_links, direct)
-        if not nodes or links.verify_path(nodes[1:-1]):
-            return length, nodes
-    return math.inf, []  # pragma: no cover - a walked trail is almost always free
-
-
-def shortest_through(
-    graph: nx.Graph | LinkGraph,
-    start_links: dict[int, float],
-    goal_links: dict[int, float],
-    direct: float | None = None,
-) -> tuple[float, list[Any]]:
-    """Dijkstra from a temporary start node to a temporary goal node through ``graph``.
-
-    For a networkx graph, the two temporary nodes (``"start"``, ``"goal"``) are added, the path
-    is found with ``networkx.bidirectional_dijkstra`` (weights ``weight``), and they are removed
-    again. A `LinkGraph` runs the same search over its compact links, without networkx
-    (`LinkGraph.shortest_through`: the same lengths).
-
-    Args:
-        graph: The link graph (a networkx graph is modified only for the duration of the call).
-        start_links: ``{node: length}`` of the start node.
-        goal_links: ``{node: length}`` of the goal node.
-        direct: Length of a direct start-goal link, if there is one.
-
-    Returns:
-        ``(length, nodes)`` with ``nodes`` from ``"start"`` to ``"goal"``, or ``(inf, [])``.
-    """
-    if isinstance(graph, LinkGraph):
-        return graph.shortest_through(start_links, goal_links, direct)
-    if not (start_links or direct is not None) or not (goal_links or direct is not None):
-        return math.inf, []
-    graph.add_node(START)
-    graph.add_node(GOAL)
-    try:
-        for u, w in start_links.items():
-            graph.add_edge(START, u, weight=w)
-        for u, w in goal_links.items():
-            if u in graph:
-                graph.add_edge(u, GOAL, weight=w)
-        if direct is not None:
-            graph.add_edge(START, GOAL, weight=direct)
-        try:
-            length, nodes = nx.bidirectional_dijkstra(graph, START, GOAL, weight="weight")
-        except nx.NetworkXNoPath:
-            return math.inf, []
-        return float(length), list(nodes)
-    finally:
-        graph.remove_node(START)
-        graph.remove_node(GOAL)
 
 
 # ====================================================================== the path manager
@@ -342,6 +322,9 @@ class PathManager:
     _signature: tuple[int, ...] | None = None
     _stuck: set[int] = field(default_factory=set)
     _push_side: dict[tuple[int, ...], int] = field(default_factory=dict)
+    _pushed: tuple[int, float, int] | None = None
+    _hit: float = math.inf
+    _early: bool = False
     _closed: set[int] = field(default_factory=set)
     _bad_start: set[tuple[tuple[float, float], int]] = field(default_factory=set)
     _cornered: set[int] = field(default_factory=set)
@@ -363,6 +346,9 @@ class PathManager:
             self._no_goal_link = _NodeMarks(self.memory.n_vertices)
             self._stuck = set()
             self._push_side = {}
+            self._pushed = None
+            self._hit = math.inf
+            self._early = False
             self._closed = set()
             self._bad_start = set()
             self._cornered = set()
@@ -370,6 +356,22 @@ class PathManager:
         self.active = False
         self.plan = None
         self._cut = None
+
+    @property
+    def pushing(self) -> tuple[int, float, int] | None:
+        """The chain kept for figure 15, as ``(edge, t, side)`` (a point on one of its known
+        stretches, and the end pushed: ``0`` back, ``1`` front), or None when none is."""
+        return self._pushed
+
+    def holds_straight(self, position: Any) -> bool:
+        """Whether the manager keeps driving though the goal is in straight sight (figure 15).
+
+        True while a chain is being pushed and ``position`` is no nearer to the goal than every
+        point where, during this push, the straight way proved blocked.
+        """
+        if self._pushed is None or self.goal is None:
+            return False
+        return math.dist((float(position[0]), float(position[1])), self.goal) >= self._hit
 
     def deactivate(self) -> None:
         """The goal is in straight sight: the manager stops driving (its plan is kept)."""
@@ -389,6 +391,13 @@ class PathManager:
         reason: str | None = None
         if not self.active:
             self.active = True
+            if self._pushed is not None and self.goal is not None:
+                self._hit = min(self._hit, math.dist(p, self.goal))
+                if self._early and not self._blocked_by_pushed(p):
+                    # Left by the leave rule and now blocked by another chain: the one kept
+                    # early was only in the way.
+                    self._pushed, self._hit, self._early = None, math.inf, False
+                    self.plan = None
             if self.plan is None or not self._resumable(p):
                 reason = "activated"
             else:
@@ -711,8 +720,26 @@ class PathManager:
             self._signature = self._structure()
         start = self.start_links(p)
         pushing: tuple[int, float, int] | None = None
-        goal_links = self._goal_links()
-        length, nodes = shortest_verified(self.links, start, goal_links)
+        length, nodes = math.inf, []
+        before = self._pursued()
+        if self._pushed is not None:
+            # Committed to a chain (figure 15): push it on; the goal links are not asked.
+            got = self._push_committed(start)
+            if isinstance(got, _Verdict):
+                self.plan = None
+                return got
+            if got is not None:
+                length, nodes, pushing = got
+        if not nodes:
+            goal_links = self._goal_links()
+            length, nodes = shortest_verified(self.links, start, goal_links)
+            if nodes and before is not None:
+                got = self._keep_side(p, start, before, int(nodes[-2]), goal_links)
+                if isinstance(got, _Verdict):
+                    self.plan = None
+                    return got
+                if got is not None:
+                    length, nodes, pushing = got
         if not nodes:
             got = self._fig15(p, start)
             if isinstance(got, _Verdict):
@@ -778,8 +805,171 @@ class PathManager:
                 continue
             length, nodes, s = min(tried, key=lambda x: x[0])
             self._push_side[key] = s
+            self._pushed = (edge, t, s)
+            self._hit = math.dist(p, g)
+            self._early = False
             return length, nodes, (edge, t, s)
         return NO_ROUTE
+
+    def _blocked_by_pushed(self, p: tuple[float, float]) -> bool:
+        """Whether the known part nearest the explorer on its segment to the goal lies on the
+        obstacle of the chain being pushed (`_keep_side`'s side is let go when it does not)."""
+        assert self.goal is not None and self._pushed is not None
+        crossings = self._crossings(self.goal, p)
+        if not crossings:
+            return False
+        poly = self.memory.terrain.vertex_polygon
+        return int(poly[crossings[-1][0]]) == int(poly[self._pushed[0]])
+
+    def _node_polygon(self, node: int) -> int:
+        """The obstacle a live memory node lies on (a cut node: its edge's)."""
+        mem = self.memory
+        if node >= mem.n_vertices:
+            node = int(mem.cut_node(node).edge)
+        return int(mem.terrain.vertex_polygon[node])
+
+    def _pursued(self) -> tuple[tuple[int, ...], int] | None:
+        """The chain whose end the current (normal) plan heads for, and that end's node.
+
+        ``(chain nodes, node)``, or None when the plan is a figure-15 one or its next-to-last
+        node is on no chain. A vanished cut node is found again through its remembered edge
+        point (the stretch it ended now runs past it).
+        """
+        plan = self.plan
+        if plan is None or plan.pushing is not None or not plan.nodes:
+            return None
+        mem = self.memory
+        last = plan.last
+        if last < 0:
+            return None
+        if mem.has_node(last):
+            return mem.chain(last).nodes, last
+        info = self._cut
+        if info is None or last < mem.n_vertices:
+            return None
+        chain = self._chain_at(info.edge, info.t)
+        return None if chain is None else (chain.nodes, last)
+
+    def _keep_side(
+        self,
+        p: tuple[float, float],
+        start: dict[int, float],
+        before: tuple[tuple[int, ...], int],
+        new_last: int,
+        goal_links: dict[int, float],
+    ) -> tuple[float, list[Any], tuple[int, float, int]] | _Verdict | None:
+        """**(decided)** Keep the side of a chain round a goal (figure 15 applied early).
+
+        Applies when the plan made before headed for one end of an open chain and the new,
+        normal plan heads for its *other* end (the explorer would turn back along the boundary
+        it knows), and the goal looks enclosed by that chain: every node that links to the goal
+        lies on the chain's obstacle, and the goal lies inside the ring of the chain's nodes
+        closed by the segment between its ends. Then the chain is pushed on the
+        side the explorer was following (the Bug algorithms' rule: keep the side until the leave
+        condition), with figure 15's rules (`PathManager.pushing`).
+
+        Returns:
+            The figure-15 plan, or None when the rule does not apply or the side followed
+            cannot be pushed (then the new plan stands).
+        """
+        nodes_before, node_before = before
+        mem = self.memory
+        if new_last < 0 or new_last == node_before or not mem.has_node(new_last):
+            return None
+        chain = mem.chain(new_last)
+        if chain.closed or len(chain.nodes) < 2:
+            return None
+        ends = (chain.nodes[0], chain.nodes[-1])
+        if new_last not in ends:
+            return None
+        # The end the plan before was heading for: the one nearer along the chain to its
+        # next-to-last node, or (a vanished cut node) the end now on that cut node's edge.
+        if node_before in chain.nodes:
+            i = chain.nodes.index(node_before)
+            far = len(chain.nodes) - 1 - i
+            if i == far:
+                return None
+            side = 0 if i < far else 1
+        else:
+            info = self._cut
+            if info is None or tuple(nodes_before) != tuple(chain.nodes):
+                return None
+            on_edge = [
+                k
+                for k, n in enumerate(ends)
+                if n >= mem.n_vertices and int(mem.cut_node(n).edge) == info.edge
+            ]
+            if len(on_edge) != 1:
+                return None
+            side = on_edge[0]
+        if ends[side] == new_last:
+            return None  # the same side: no turning back
+        poly = self._node_polygon(new_last)
+        if any(self._node_polygon(n) != poly for n in goal_links):
+            return None  # another obstacle offers a way to the goal
+        g = self.goal
+        assert g is not None
+        hits = []
+        for edge, t in self._crossings(g, p):
+            crossed = self._chain_at(edge, t)
+            if crossed is not None and crossed.nodes[0] == ends[0] and crossed.nodes[-1] == ends[1]:
+                hits.append((edge, t))
+        ring = np.array([self._node_point(n) for n in chain.nodes])
+        anchors = hits or [(v, 0.0) for v in chain.nodes[:-1] if v < mem.n_vertices][:1]
+        if anchors and bool(points_in_ring(np.array([g]), ring)[0]):
+            edge, t = anchors[0]
+            key = (int(mem.terrain.vertex_polygon[edge]),)
+            kept = self._push_side.get(key)
+            self._pushed = (edge, t, side)
+            self._push_side[key] = side
+            self._hit = math.dist(p, g)
+            self._early = True
+            got = self._push_committed(start)
+            if got is not None and not isinstance(got, _Verdict) and got[2][2] == side:
+                return got
+            # The side followed cannot be pushed: the plan made normally stands.
+            self._pushed, self._hit, self._early = None, math.inf, False
+            if kept is None:
+                self._push_side.pop(key, None)
+            else:
+                self._push_side[key] = kept
+            return None
+        return None
+
+    def _push_committed(
+        self, start: dict[int, float]
+    ) -> tuple[float, list[Any], tuple[int, float, int]] | _Verdict | None:
+        """Figure 15 on the chain chosen before: push its end on, or the verdict on its ring.
+
+        None when that chain can no longer be pushed (its ring closed round a point that is not
+        the goal, or neither end can be reached): then a chain is chosen anew.
+        """
+        g = self.goal
+        assert g is not None and self._pushed is not None
+        edge, t, side = self._pushed
+        chain = self._chain_at(edge, t)
+        terrain = self.memory.terrain
+        poly = int(terrain.vertex_polygon[edge])
+        if chain is None or chain.closed:
+            self._pushed, self._hit = None, math.inf
+            if chain is not None and poly not in self._closed:
+                self._closed.add(poly)
+                ring = terrain.vertices[terrain.ring_start[poly] : terrain.ring_start[poly + 1]]
+                if bool(points_in_ring(np.array([g]), ring)[0]):
+                    return UNREACHABLE
+            return None
+        for s in (side, 1 - side):
+            end = chain.nodes[0] if s == 0 else chain.nodes[-1]
+            if end in self._stuck or not self.links.has_node(end):
+                continue
+            pos = self.links.position(end)
+            length, nodes = shortest_verified(self.links, start, {end: math.dist(pos, g)})
+            if nodes:
+                self._pushed = (edge, t, s)
+                self._push_side[(poly,)] = s
+                return length, nodes, (edge, t, s)
+        self._pushed, self._hit = None, math.inf
+        return None
 
     def _crossings(self, g: tuple[float, float], p: tuple[float, float]) -> list[tuple[int, float]]:
         """Known stretches that segment g-p crosses: ``(edge, t on the edge)``, nearest g first."""
