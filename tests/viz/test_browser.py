@@ -92,7 +92,7 @@ def settled(read, *, quiet_ms: int = 1000, timeout_s: float = 20.0) -> int:
 class _Server:
     """``colony viz`` in its own process group, its address read from standard output."""
 
-    def __init__(self, log: Path, port: int):
+    def __init__(self, log: Path, port: int, scenario: Path):
         self.log = log
         self.port = port
         self._log_file = log.open("w")
@@ -102,7 +102,7 @@ class _Server:
                 "-m",
                 "colony",
                 "viz",
-                "scenarios/quickstart.toml",
+                str(scenario),
                 "--port",
                 f"{port}",
             ],
@@ -187,12 +187,23 @@ def _share_near(png: bytes, color: str, at: tuple[int, int], half: int, tol: int
     return float((np.abs(box - target).max(axis=-1) <= tol).mean())
 
 
+def _any_forager_pixel(png: bytes) -> tuple[int, int]:
+    """The centre of a forager's dot of any state's colour (exploring ones first)."""
+    colors = [FORAGER_STATE_COLORS[ForagerState.EXPLORE], *FORAGER_STATE_COLORS.values()]
+    for color in dict.fromkeys(colors):
+        try:
+            return _forager_pixel(png, color)
+        except AssertionError:
+            continue
+    raise AssertionError("no forager dot of any state's colour on the map")
+
+
 # Play, by default, on the quickstart scenario (20 foragers): issue 17's targets.
 MIN_STEPS_PER_S = 20.0
-# The target is 5 map frames a second; on a 2-core machine under a load average of 14 the page
-# showed 4 (each frame costs the server about 200 ms there). The test asserts a floor that
-# catches a return to the old page (a frame a second or less) without failing on a busy machine.
-MIN_FRAMES_PER_S = 3.0
+# Issue 17's target: the map redrawn at least 5 times a second while playing. Measured here: 6.8
+# (with 234 steps/s) at a load average of 4; under a load average of 14 the page showed 4, each
+# frame costing the server about 200 ms there.
+MIN_FRAMES_PER_S = 5.0
 PLAY_WARM_UP_MS = 1500  # the page measures the model's step time before it strides
 PLAY_MEASURE_MS = 4000
 
@@ -230,7 +241,17 @@ def test_page_steps_plays_and_shows_a_foragers_memory(tmp_path):
                 time.sleep(0.2)
 
     port = _free_loopback_port()
-    server = _Server(tmp_path / "viz.log", port)
+    # The quickstart scenario as it is but for its end: on a quiet machine Play runs several
+    # hundred steps a second, and the run would end (its 1,500 steps, or all 150 units of food
+    # home by step ~3,400) while Play is measured, which disables the Pause button.
+    text = (REPO / "scenarios" / "quickstart.toml").read_text()
+    ends = {"\nsteps = 1500\n": "\nsteps = 100000\n", "\nquantity = 25\n": "\nquantity = 100000\n"}
+    for old, new in ends.items():
+        assert old in text
+        text = text.replace(old, new)
+    scenario = tmp_path / "quickstart.toml"
+    scenario.write_text(text)
+    server = _Server(tmp_path / "viz.log", port, scenario)
     try:
         url = server.address(START_TIMEOUT_S)
         assert url == f"http://127.0.0.1:{port}/"
@@ -290,7 +311,9 @@ def test_page_steps_plays_and_shows_a_foragers_memory(tmp_path):
 
                 # A click on a forager picks it and lays its memory over the map around it.
                 before = shot(map_image)
-                at = _forager_pixel(before, FORAGER_STATE_COLORS[ForagerState.EXPLORE])
+                # Whatever state the run has reached (on a quiet machine Play runs past a
+                # thousand steps, when no forager may be exploring any more).
+                at = _any_forager_pixel(before)
                 map_image.click(position={"x": at[0], "y": at[1]})
                 panel = page.locator(".colony-panel")
                 expect(panel).to_contain_text(re.compile(r"Forager \d+"))
@@ -310,8 +333,17 @@ def test_page_steps_plays_and_shows_a_foragers_memory(tmp_path):
                 page.get_by_text("Zoom to it").click()
                 expect(map_image).to_have_attribute("width", str(MAP_HEIGHT_PX))
                 expect(map_image).to_have_attribute("height", str(MAP_HEIGHT_PX))
-                zoomed = shot(map_image)
-                assert _share_of(zoomed, explored, tol=14) > _share_of(after, explored, tol=14)
+                # The zoomed image can land a frame after its size (as the overlay does above).
+                unzoomed = _share_of(after, explored, tol=14)
+                deadline = time.monotonic() + UI_TIMEOUT_MS / 1000
+                while True:
+                    zoomed = shot(map_image)
+                    if _share_of(zoomed, explored, tol=14) > unzoomed:
+                        break
+                    if time.monotonic() > deadline:
+                        break
+                    page.wait_for_timeout(200)
+                assert _share_of(zoomed, explored, tol=14) > unzoomed
 
                 # A change of a control says it waits for Reset, until Reset.
                 pending = page.locator(".colony-pending")
