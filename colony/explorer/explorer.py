@@ -75,7 +75,8 @@ Goals
 Events
 ======
 
-`Explorer.events` is a list of `Event` ``(step, kind, detail)`` the caller may read and clear:
+`Explorer.events` holds the last `EVENTS_KEPT` `Event` ``(step, kind, detail)`` (a deque, so that a
+long run's memory stays flat; issue 21), which the caller may read and clear:
 ``goal`` (a goal was set), ``planned`` (a Dijkstra plan; detail: the reason), ``goal_reached``,
 ``unreachable`` (detail: why), ``home_path`` (detail: the known-optimal length), ``searching``
 (no plan: going to frontier points), ``explore_goal`` (a frontier point), ``explored``,
@@ -87,6 +88,7 @@ from __future__ import annotations
 import math
 import time
 import weakref
+from collections import deque
 from enum import Enum
 from typing import TYPE_CHECKING, Any, NamedTuple
 
@@ -111,7 +113,11 @@ from colony.terrain.kernels import FREE, UNSURE, free_kernel
 if TYPE_CHECKING:
     from colony.terrain.terrain import Terrain
 
-__all__ = ["Event", "Explorer", "ExplorerStatus", "Frontier"]
+__all__ = ["EVENTS_KEPT", "Event", "Explorer", "ExplorerStatus", "Frontier"]
+
+# Events an explorer keeps (the oldest go first): a list nobody clears grew by one every few
+# steps of a long run (issue 21 item 7).
+EVENTS_KEPT = 64
 
 _ULP = 2.0**-52
 # Largest sideways nudge tried, as a power of two of the coordinates' ulp.
@@ -291,7 +297,7 @@ class Explorer:
         view_radius: View radius R.
         distance_walked: Total length of all steps.
         status: `ExplorerStatus`.
-        events: `Event` list (read and clear at will).
+        events: The last `EVENTS_KEPT` `Event` (a deque; read and clear at will).
         steps: Steps taken.
         timers: Seconds spent: ``memory`` (`TerrainMemory.update`), ``planning`` (the path
             manager's answers: plans with their link updates, checks, edge following; and
@@ -340,7 +346,7 @@ class Explorer:
         self._p = p
         self.distance_walked = 0.0
         self.status = ExplorerStatus.IDLE
-        self.events: list[Event] = []
+        self.events: deque[Event] = deque(maxlen=EVENTS_KEPT)
         self.steps = 0
         self.timers = {"memory": 0.0, "links": 0.0, "planning": 0.0, "step": 0.0}
         self._mode = "idle"

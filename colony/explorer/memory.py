@@ -944,7 +944,9 @@ class TerrainMemory:
 
         Closes the open capsule from the previous turning point to ``position`` (radius: the
         smallest view radius passed to `update` since that turning point, or ``radius``), and
-        starts a new open capsule there. The first call (or first `update`) starts the path.
+        starts a new open capsule there. A closed capsule equal to one already logged is not
+        logged again (the explored area is their union; `version` still moves on). The first
+        call (or first `update`) starts the path.
 
         Args:
             position: ``(2,)`` the turning point (normally the position of the last `update`).
@@ -957,7 +959,12 @@ class TerrainMemory:
         if self._turn is not None and (px, py) != self._turn:
             if r is None:
                 raise ValueError("record_position: no view radius known yet; pass radius")
-            self._caps.extend(np.array([[*self._turn, px, py, r]]))
+            row = (*self._turn, px, py, r)
+            # A capsule already logged (a forager shuttling the same planned legs makes the same
+            # capsules again and again) is logged once: the explored area is their union, and
+            # the log grew by 40 bytes per repeat for ever (issue 21 item 7).
+            if not _logged(self._caps.view(), row):
+                self._caps.extend(np.array([row]))
             self.version += 1
         self._turn = (px, py)
         self._pos = (px, py)
@@ -965,7 +972,8 @@ class TerrainMemory:
 
     @property
     def capsules(self) -> np.ndarray:
-        """``(k, 5)`` the closed capsules ``(ax, ay, bx, by, r)`` (read-only view)."""
+        """``(k, 5)`` the distinct closed capsules ``(ax, ay, bx, by, r)``, in the order first
+        closed (read-only view)."""
         v = self._caps.view()
         v.setflags(write=False)
         return v
@@ -1651,6 +1659,12 @@ def _pairs_cover(pairs: Pairs, lo: float, hi: float) -> bool:
 def _sign(x: np.ndarray, eps: float) -> np.ndarray:
     """-1, 0 or 1 with a dead band of ``eps``."""
     return (x > eps).astype(np.int8) - (x < -eps).astype(np.int8)
+
+
+def _logged(caps: np.ndarray, row: tuple[float, ...]) -> bool:
+    """Whether ``row`` is one of the rows of ``caps`` (compared by ``==``, as sets of tuples do)."""
+    (hit,) = np.nonzero(caps[:, 0] == row[0])  # one column first: most rows fail there
+    return bool(len(hit)) and bool((caps[hit] == np.array(row)).all(axis=1).any())
 
 
 def _tuple_or_none(row: np.ndarray | None) -> tuple[float, ...] | None:

@@ -118,7 +118,9 @@ def test_a_shuttle_repeats_its_capsules_and_its_test_b_work_stays_flat():
     goals = [_free_point(terrain, rng) for _ in range(3)]
     work = _shuttle(ex, goals, rounds=14)
     caps = np.ascontiguousarray(ex.memory.capsules)
-    assert len({row.tobytes() for row in caps}) < len(caps) / 2  # mostly repeats: the case
+    # The shuttle closes the same capsules again and again; the memory logs each once (issue
+    # 21 item 7), so the links see no repeats from it, and their work must stay flat still.
+    assert len({row.tobytes() for row in caps}) == len(caps)
     late, settled = sum(work[-3:]), sum(work[3:6])
     assert settled > 0
     # Old: each round walked all repeats again, so the work grew with the rounds.
@@ -155,6 +157,7 @@ def test_a_scripted_shuttle_with_rare_updates_gives_the_links_from_scratch(seed,
             links.update()
     links.update()
     caps = np.ascontiguousarray(memory.capsules)
-    assert len({row.tobytes() for row in caps}) < len(caps)  # repeats arrived
+    # The memory logs a repeated capsule once (issue 21 item 7): the walk closed each 3 times.
+    assert len({row.tobytes() for row in caps}) == len(caps) <= len(route) / 3
     incremental = set(map(frozenset, links.graph().edges()))
     assert incremental == set(map(frozenset, link_graph(memory).edges()))
