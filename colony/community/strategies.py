@@ -475,6 +475,9 @@ class RandomWalkStrategy(_Walker):
         self._heading = float(self.rng.uniform(0.0, 2.0 * math.pi))
         self._leg_left = 0
         self._dir: float | None = None  # heading of the last walked step (None: not walking)
+        # The trail is the stand-in planner's known graph, read only when there is no Explorer:
+        # kept then only, as it grew by a point per step for ever (issue 21 item 7).
+        self._keep_trail = explorer_class() is None
         self._trail: list[Point] = [self._p]
         self._explorer: Any = None  # one Explorer on this memory, kept so its links stay up to date
         self._delegate: Any = None  # the Explorer while it walks a route for the walker
@@ -567,7 +570,8 @@ class RandomWalkStrategy(_Walker):
         if self._exploring:
             v = self._walk_step()
             self.memory.update(self._p, self.view_radius)
-            self._trail.append(self._p)
+            if self._keep_trail:
+                self._trail.append(self._p)
             return v
         self._dir = None
         if self._delegate is not None:
@@ -576,7 +580,8 @@ class RandomWalkStrategy(_Walker):
             q = tuple(float(c) for c in self._delegate.position)
             v = self._move_to((q[0], q[1]))
             self.status = _status_of(self._delegate.status)
-            self._trail.append(self._p)
+            if self._keep_trail:
+                self._trail.append(self._p)
             if before != self._p:
                 self._heading = math.atan2(v[1], v[0])
             return v
@@ -588,7 +593,8 @@ class RandomWalkStrategy(_Walker):
         self.memory.update(self._p, self.view_radius)
         if turned:
             self.memory.record_position(self._p)
-        self._trail.append(self._p)
+        if self._keep_trail:
+            self._trail.append(self._p)
         if v[0] or v[1]:
             self._heading = math.atan2(v[1], v[0])
         if not self._route:
