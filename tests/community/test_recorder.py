@@ -23,6 +23,7 @@ from hypothesis import strategies as st
 from colony.community import recorder
 from colony.community.model import ColonyModel
 from colony.community.recorder import AgentRecords, Column, Track
+from colony.explorer import explorer as explorer_module
 from colony.terrain import TerrainParams
 
 _SCALARS = st.one_of(
@@ -215,3 +216,56 @@ def test_a_run_records_at_most_32_bytes_per_forager_step(monkeypatch):
     # The constant: up to a chunk of each chunked store not filled yet, and a few runs.
     constant = 256 * foragers * (16 + 8) + 5 * 256 * 8 + 30_000
     assert grown <= BOUND * steps * foragers + constant, grown / (steps * foragers)
+
+
+def _process_growth(strategy: str, warm: int, steps: int, foragers: int) -> tuple[int, str]:
+    """Bytes the WHOLE process holds more after ``steps`` steps run after ``warm`` steps of a
+    shuttling run (food regrows, so the foragers fetch it again and again along the same legs),
+    and the largest sources (for the failure message)."""
+    model = ColonyModel(
+        foragers=foragers,
+        terrain=_PARAMS,
+        speed=4.0,
+        view_radius=40.0,
+        food_patches=2,
+        food_quantity=10,
+        food_min_distance=60.0,
+        regrowth=0.05,
+        strategy=strategy,
+        max_steps=10**6,
+        seed=2,
+    )
+    for _ in range(warm):
+        model.step()
+    gc.collect()
+    tracemalloc.start()
+    try:
+        before = tracemalloc.take_snapshot()
+        for _ in range(steps):
+            model.step()
+        gc.collect()
+        after = tracemalloc.take_snapshot()
+    finally:
+        tracemalloc.stop()
+    assert model.running and model.food_delivered > 0
+    diff = after.compare_to(before, "lineno")
+    top = "; ".join(f"{d.traceback} {d.size_diff / (steps * foragers):.1f}" for d in diff[:5])
+    return sum(d.size_diff for d in diff), top
+
+
+@pytest.mark.slow
+def test_a_shuttling_explorer_run_holds_at_most_32_bytes_more_per_forager_step(monkeypatch):
+    # Issue 21 item 7: the WHOLE process, not only the records: the memories' capsule logs
+    # (repeats logged once) and the explorers' events (a capped deque) cost what is distinct,
+    # not what was walked. The foragers know the little terrain after the warm-up.
+    # (Not yet true of bug2 and omniscient, which keep no memory: the coverage tracker keeps a
+    # tuple per distinct segment of their tracks, about 67 bytes per forager-step here.)
+    strategy = "explorer"
+    monkeypatch.setattr(recorder, "CHUNK", 256)
+    monkeypatch.setattr(explorer_module, "EVENTS_KEPT", 8)  # full within the warm-up
+    foragers, steps = 20, 4 * 256  # whole chunks
+    grown, top = _process_growth(strategy, warm=1200, steps=steps, foragers=foragers)
+    # The constant: up to a chunk of each chunked store not filled yet, a few runs, and the
+    # caches that settle (links, plans).
+    constant = 256 * foragers * (16 + 8) + 5 * 256 * 8 + 40_000
+    assert grown <= BOUND * steps * foragers + constant, (grown / (steps * foragers), top)
