@@ -239,7 +239,7 @@ class CoverageTracker:
         self.free = rect if obstacles is None else rect.difference(obstacles)
         shapely.prepare(self.free)
         self.free_area = float(self.free.area)
-        self._seen: set[tuple[float, ...]] = set()
+        self._seen: set[bytes] = set()  # the closed rows united, as bytes
         self._open: dict[int, tuple[float, ...]] = {}  # group -> open capsule united last
         # The union is kept as its shell (its holes filled) less its holes: the overlays that
         # unite new pieces then cost the outline's size only, not that of every pocket left
@@ -302,9 +302,12 @@ class CoverageTracker:
             # The first new closed capsule is usually the open one closing: its stretches up
             # to the last open end are united already.
             was_open = self._open.pop(group, None)
-            for row in map(tuple, rows.tolist()):
-                if row not in self._seen:
-                    self._seen.add(row)
+            # Rows are remembered by their 40 bytes (+ 0.0: -0.0 is 0.0, as for tuples), not as
+            # tuples of five floats: a third of the bytes per distinct row (issue 21 item 7).
+            keys = np.ascontiguousarray(rows + 0.0).view(np.dtype((np.void, 40))).ravel()
+            for row, key in zip(map(tuple, rows.tolist()), keys.tolist(), strict=True):
+                if key not in self._seen:
+                    self._seen.add(key)
                     stretch = row if was_open is None else _open_stretch(was_open, row)
                     was_open = None
                     if stretch is not None:
