@@ -289,36 +289,35 @@ def _cmd_run(args: argparse.Namespace) -> int:
         scenario = scenario.model_copy(
             update={"colony": scenario.colony.model_copy(update={"strategy": args.strategy})}
         )
-    from colony.outdir import check_out_folder, write_folder
-
-    out = args.out if args.out is not None else Path("results") / scenario.name
-    problems = check_out_folder(out, option="--out", replace=args.replace)
-    problems += check_scenario(scenario)
-    if problems:
-        return _fail(problems)
     from tqdm import tqdm
 
     from colony.community.model import ColonyModel
     from colony.community.strategies import StrategyUnavailableError
-
-    try:
-        model = ColonyModel.from_scenario(scenario)
-    except StrategyUnavailableError as exc:
-        return _fail([f"colony.strategy: {exc}"])
-    recorder = None
-    if args.gif:
-        from colony.viz.animate import GifRecorder
-
-        recorder = GifRecorder(model, stride=args.gif_stride, max_frames=args.gif_frames)
+    from colony.outdir import check_out_folder, write_folder
     from colony.warmup import notice_if_slow
 
-    start = time.perf_counter()
-    # The first step is where numba compiles when `colony warm-up` has not run: said if slow,
-    # and kept out of the progress bar's rate (which would estimate hours from it).
+    out = args.out if args.out is not None else Path("results") / scenario.name
+    # Checking the scenario (it builds the terrain), building the model and its first step are
+    # where numba compiles when `colony warm-up` has not run: said if slow, and kept out of the
+    # progress bar's rate (which would estimate hours from it).
     with notice_if_slow(
-        f"{scenario.name}: first step; compiling numba kernels, once "
+        f"{scenario.name}: setting up; a first run also compiles numba kernels, once "
         "(`colony warm-up` does this ahead) ..."
     ):
+        problems = check_out_folder(out, option="--out", replace=args.replace)
+        problems += check_scenario(scenario)
+        if problems:
+            return _fail(problems)
+        try:
+            model = ColonyModel.from_scenario(scenario)
+        except StrategyUnavailableError as exc:
+            return _fail([f"colony.strategy: {exc}"])
+        recorder = None
+        if args.gif:
+            from colony.viz.animate import GifRecorder
+
+            recorder = GifRecorder(model, stride=args.gif_stride, max_frames=args.gif_frames)
+        start = time.perf_counter()  # the run's wall time, as before: its steps, not its set-up
         model.step()
     if recorder is not None:
         recorder.capture(model)

@@ -43,7 +43,7 @@ def test_warm_up_compiles_once_and_a_run_after_it_compiles_nothing(tmp_path):
     cache.mkdir()
     scenario = tmp_path / "small.toml"
     scenario.write_text(SMALL.replace('strategy = "random"', 'strategy = "explorer"'))
-    # Without the warm-up, the first step compiles: the run says so instead of sitting silent.
+    # Without the warm-up, setting up compiles: the run says so instead of sitting silent.
     res = colony(
         "run",
         str(scenario),
@@ -55,7 +55,7 @@ def test_warm_up_compiles_once_and_a_run_after_it_compiles_nothing(tmp_path):
         cwd=tmp_path,
     )
     assert res.returncode == 0, res.stderr
-    assert "compiling numba kernels, once" in res.stderr
+    assert "compiles numba kernels, once" in res.stderr
     assert "colony warm-up" in res.stderr
     res = colony("warm-up", cache=cache, cwd=tmp_path)
     assert res.returncode == 0, res.stderr
