@@ -12,10 +12,10 @@ Three rules keep a user's data safe (see the README, "colony run"):
   file in the way, a folder where a file goes, a place this process cannot write, which they try
   for real, so that they hold for root too) before anything runs.
 - **An atomic swap.** `write_folder` writes the new folder beside the old one (a hidden
-  ``.NAME.XXXXXXXX.tmp``, its manifest last), then swaps the two with one ``renameat2(...,
+  ``.NAME.<random>.tmp``, its manifest last), then swaps the two with one ``renameat2(...,
   RENAME_EXCHANGE)`` (Linux 3.15+, through libc): at every instant the path holds the complete
   old or the complete new folder. Where the exchange is missing (another OS, a file system
-  without it) it falls back to two renames, old aside to ``.NAME.XXXXXXXX.old`` then new into
+  without it) it falls back to two renames, old aside to ``.NAME.<random>.old`` then new into
   place; a kill between them leaves no folder at the path for that instant, and `recover`, which
   every later write and check runs first, puts a complete one back. `recover` also removes the
   leftovers of killed writes (a writer locks its temporary folder, so a live one is left alone).
